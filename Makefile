@@ -1,0 +1,39 @@
+# Every target sets up .venv first if needed (python3 -m venv, then environment.txt and this package).
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+READY := $(VENV)/.ready
+
+.PHONY: demo test lint lab bench clean help
+
+help:
+	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about 1-2 minutes)"
+	@echo "make test   - set up, then run the whole test suite"
+	@echo "make lint   - ruff"
+	@echo "make lab    - open JupyterLab on the notebooks"
+	@echo "make bench  - run the benchmarks (tables in benchmarks/results/)"
+
+$(READY): environment.txt pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	@touch $@
+
+demo: $(READY)
+	$(PY) -m ddpg_ref train --env Pendulum-v1 --steps 20000 --seed 0 --out runs/demo
+	$(PY) -m ddpg_ref evaluate runs/demo/checkpoint.pt --episodes 20 --gif runs/demo/swingup.gif
+
+test: $(READY)
+	$(PY) -m pytest -q
+
+lint: $(READY)
+	$(VENV)/bin/ruff check .
+
+lab: $(READY)
+	$(VENV)/bin/jupyter lab notebooks/
+
+bench: $(READY)
+	$(PY) benchmarks/pendulum.py
+
+clean:
+	rm -rf runs build dist .pytest_cache

@@ -1,0 +1,31 @@
+"""ddpg_ref: a tested reference implementation of DDPG (with TD3 as flags) for the DDPG-from-scratch course.
+
+The pieces, each in its own small module:
+    envs/pendulum.py  PymunkPendulumEnv ("ddpg_ref/PymunkPendulum-v0")
+    buffer.py         ReplayBuffer, Batch
+    networks.py       Actor, Critic
+    noise.py          GaussianNoise, OrnsteinUhlenbeckNoise
+    targets.py        soft_update, hard_update
+    losses.py         td_target, critic_loss, actor_loss
+    config.py         DDPGConfig, preset(), with_algo()
+    agent.py          DDPGAgent
+    train.py          train(), evaluate(), load_agent()
+    plots.py          learning curves, GIFs, Q-value maps
+"""
+
+import ddpg_ref.envs  # noqa: F401  (registers the Pymunk pendulum with gymnasium)
+from ddpg_ref.agent import DDPGAgent
+from ddpg_ref.buffer import Batch, ReplayBuffer
+from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
+from ddpg_ref.losses import actor_loss, critic_loss, td_target
+from ddpg_ref.networks import Actor, Critic
+from ddpg_ref.noise import GaussianNoise, OrnsteinUhlenbeckNoise
+from ddpg_ref.targets import hard_update, soft_update
+from ddpg_ref.train import CheckpointError, TrainResult, evaluate, load_agent, train
+
+__all__ = [
+    "Actor", "Batch", "CheckpointError", "Critic", "DDPGAgent", "DDPGConfig", "GaussianNoise",
+    "OrnsteinUhlenbeckNoise", "PRESETS", "ReplayBuffer", "TrainResult", "actor_loss", "critic_loss", "evaluate",
+    "hard_update", "load_agent", "preset", "soft_update", "td_target", "train", "with_algo",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,143 @@
+"""Command line: python -m ddpg_ref train | evaluate | plot  (run with -h for the options of each)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
+
+
+def parse_value(text: str):
+    """'64,64' -> (64, 64); '1e-3' -> 0.001; 'true' -> True; anything else stays a string."""
+    if "," in text:
+        return tuple(parse_value(t) for t in text.split(",") if t)
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_pairs(pairs: list[str], what: str) -> dict:
+    out = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"error: {what} expects KEY=VALUE, got {pair!r}")
+        out[key] = parse_value(value)
+    return out
+
+
+def build_config(args: argparse.Namespace) -> DDPGConfig:
+    overrides = parse_pairs(args.set, "--set")
+    if "hidden" in overrides and isinstance(overrides["hidden"], int):
+        overrides["hidden"] = (overrides["hidden"],)
+    return with_algo(preset(args.preset), args.algo).replace(**overrides)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from ddpg_ref.plots import save_learning_curves
+    from ddpg_ref.train import train
+
+    config = build_config(args)
+    out = Path(args.out)
+    result = train(config, env_id=args.env, steps=args.steps, seed=args.seed, out_dir=out, resume=args.resume,
+                   progress=not args.no_progress, env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"))
+    save_learning_curves([out], out / "learning_curve.png", title=f"{config.algo.upper()} on {args.env}, seed {args.seed}")
+    if result.interrupted:
+        return 130
+    returns = np.asarray(result.final_returns)
+    print(f"Final evaluation ({len(returns)} episodes, deterministic policy): {returns.mean():.1f} +- {returns.std():.1f}")
+    print(f"{result.steps} steps in {result.wall_time:.1f} s; wrote {out}/metrics.csv, checkpoint.pt, learning_curve.png")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from ddpg_ref.train import evaluate, load_agent
+
+    agent, meta = load_agent(args.checkpoint)
+    env_id = args.env or meta["env_id"]
+    returns = evaluate(agent, env_id, episodes=args.episodes, seed=args.seed, env_kwargs=meta["env_kwargs"])
+    if args.gif:
+        from ddpg_ref.plots import animate_policy
+
+        animate_policy(agent.act, env_id=env_id, seed=args.seed, path=args.gif)
+    summary = {"checkpoint": str(args.checkpoint), "env_id": env_id, "episodes": args.episodes, "seed": args.seed,
+               "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{env_id}: {summary['mean']:.1f} +- {summary['std']:.1f} over {args.episodes} episodes (seeds "
+              f"{args.seed}..{args.seed + args.episodes - 1})" + (f"; animation in {args.gif}" if args.gif else ""))
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ddpg_ref.plots import save_learning_curves
+
+    out = Path(args.out) if args.out else Path(args.runs[0]) / "learning_curve.png"
+    save_learning_curves([Path(r) for r in args.runs], out, title=args.title, solved_at=args.solved_at)
+    print(f"wrote {out}")
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m ddpg_ref", description="Train, evaluate and plot DDPG / TD3 agents.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("train", help="train an agent and write metrics.csv, checkpoint.pt and learning_curve.png",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--env", default="Pendulum-v1", help="any gymnasium env id with a continuous (Box) action space")
+    p.add_argument("--steps", type=int, default=20_000, help="env steps to train for")
+    p.add_argument("--seed", type=int, default=0, help="seeds the weights, noise, buffer and env")
+    p.add_argument("--out", default="runs/latest", help="output directory")
+    p.add_argument("--preset", default="pendulum", choices=sorted(PRESETS), help="hyperparameter preset")
+    p.add_argument("--algo", default="ddpg", choices=["ddpg", "td3"], help="td3 adds twin critics, target smoothing, delay")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a config field, e.g. --set batch_size=64 --set hidden=256,256 (repeatable)")
+    p.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
+                   help="passed to gymnasium.make, e.g. --env-kwarg integrator=gym (repeatable)")
+    p.add_argument("--resume", action="store_true", help="continue exactly from OUT/checkpoint.pt")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="evaluate a checkpoint's deterministic policy",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("checkpoint", help="a checkpoint.pt written by train")
+    p.add_argument("--episodes", type=int, default=20, help="number of episodes (seeds SEED, SEED+1, ...)")
+    p.add_argument("--seed", type=int, default=1_000_000, help="seed of the first episode")
+    p.add_argument("--env", default=None, help="env id (default: the one the checkpoint was trained on)")
+    p.add_argument("--gif", default=None, metavar="PATH", help="also write an animation of the first episode")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("plot", help="plot learning curves of one or more runs (several: mean and spread)")
+    p.add_argument("runs", nargs="+", help="run directories containing metrics.csv")
+    p.add_argument("--out", default=None, help="PNG path (default: FIRST_RUN/learning_curve.png)")
+    p.add_argument("--title", default=None)
+    p.add_argument("--solved-at", type=float, default=None, help="draw a dashed line at this return, e.g. -200")
+    p.set_defaults(func=cmd_plot)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    import gymnasium
+
+    args = make_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError, gymnasium.error.Error) as e:  # bad input: one clear line, no traceback
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""DDPGConfig: every hyperparameter in one place, and the named presets.
+
+Presets (pick one with `preset("name")` or `--preset name` on the command line):
+- "pendulum" (the default): tuned here to solve Pendulum-v1 in a few thousand steps on a laptop CPU.
+- "paper": the settings of Lillicrap et al., "Continuous control with deep reinforcement learning" (ICLR 2016),
+  section 7 (Adam, lr 1e-4 / 1e-3, L2 1e-2 on the critic, tau 1e-3, 400-300 nets, batch 64, OU noise).
+- "article": the settings of the seed article's PyTorch listing (its learning rates are swapped relative to
+  the paper; its noise is Gaussian 0.1 N*m), for comparison. Only its settings: none of its bugs.
+TD3 (Fujimoto et al., 2018) is four fields of the same config; `with_algo(config, "td3")` sets them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+ALGOS = ("ddpg", "td3")
+NOISE_TYPES = ("gaussian", "ou")
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """Hyperparameters of DDPG (and TD3). Action-noise sigmas are in normalised units (fraction of (high - low) / 2)."""
+
+    # Networks and optimisers
+    hidden: tuple[int, ...] = (256, 256)  # hidden layer sizes of the actor and of each critic
+    actor_lr: float = 1e-3  # Adam learning rate of the actor
+    critic_lr: float = 1e-3  # Adam learning rate of the critic(s)
+    critic_weight_decay: float = 0.0  # L2 penalty on the critic's weights (the paper used 1e-2)
+    # The Bellman backup
+    gamma: float = 0.99  # discount factor
+    tau: float = 0.005  # soft target update rate: target <- tau * online + (1 - tau) * target
+    # Experience replay
+    buffer_size: int = 100_000  # replay capacity in transitions
+    batch_size: int = 256  # transitions per gradient step
+    learning_starts: int = 1_000  # env steps with uniform random actions before any update
+    updates_per_step: int = 1  # gradient steps per env step once learning has started
+    # Exploration
+    noise: str = "gaussian"  # "gaussian" or "ou" (Ornstein-Uhlenbeck)
+    noise_sigma: float = 0.1  # std of the action noise (Gaussian) or sigma of the OU process, normalised units
+    ou_theta: float = 0.15  # OU mean-reversion rate
+    ou_dt: float = 1.0  # OU time step; correlation time is about 1 / (ou_theta * ou_dt) env steps
+    # TD3 (Fujimoto et al., 2018); all off gives plain DDPG
+    twin_critics: bool = False  # learn two critics and bootstrap from the smaller target Q (clipped double Q)
+    target_policy_noise: float = 0.0  # std of the noise added to the target action (target policy smoothing)
+    target_noise_clip: float = 0.5  # that noise is clipped to +-target_noise_clip (normalised units)
+    policy_delay: int = 1  # update the actor and the targets once every policy_delay critic updates
+    # Evaluation, logging, checkpoints
+    eval_every: int = 1_000  # env steps between deterministic evaluations (0: only at the end)
+    eval_episodes: int = 20  # episodes per evaluation, on fixed seeds independent of the training seed
+    checkpoint_every: int = 5_000  # env steps between checkpoints (one is always written at the end)
+    # Where to run
+    device: str = "auto"  # "auto" (CUDA if present, else CPU), "cpu" or "cuda"
+    torch_threads: int = 1  # CPU threads for torch; 1 is fastest for these small networks on 2 cores
+    name: str = field(default="custom", compare=False)  # which preset this came from (for logs only)
+
+    def __post_init__(self) -> None:
+        problems = []
+        if not self.hidden or any(int(h) < 1 for h in self.hidden):
+            problems.append(f"hidden must be a non-empty tuple of positive sizes, got {self.hidden!r}")
+        for name in ("actor_lr", "critic_lr"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.critic_weight_decay < 0:
+            problems.append(f"critic_weight_decay must be >= 0, got {self.critic_weight_decay}")
+        if not 0 <= self.gamma <= 1:
+            problems.append(f"gamma must be in [0, 1], got {self.gamma}")
+        if not 0 <= self.tau <= 1:
+            problems.append(f"tau must be in [0, 1], got {self.tau}")
+        for name in ("buffer_size", "batch_size", "updates_per_step", "policy_delay", "eval_episodes", "torch_threads"):
+            if int(getattr(self, name)) < 1:
+                problems.append(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("learning_starts", "eval_every", "checkpoint_every"):
+            if int(getattr(self, name)) < 0:
+                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.batch_size > self.buffer_size:
+            problems.append(f"batch_size ({self.batch_size}) cannot exceed buffer_size ({self.buffer_size})")
+        if self.noise not in NOISE_TYPES:
+            problems.append(f"noise must be one of {NOISE_TYPES}, got {self.noise!r}")
+        for name in ("noise_sigma", "ou_theta", "target_policy_noise", "target_noise_clip"):
+            if getattr(self, name) < 0:
+                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.ou_dt <= 0:
+            problems.append(f"ou_dt must be > 0, got {self.ou_dt}")
+        if self.device not in ("auto", "cpu", "cuda") and not str(self.device).startswith("cuda:"):
+            problems.append(f"device must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
+        if problems:
+            raise ValueError("invalid DDPGConfig: " + "; ".join(problems))
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+
+    @property
+    def algo(self) -> str:
+        """"td3" when any TD3 feature is on, else "ddpg"."""
+        return "td3" if (self.twin_critics or self.target_policy_noise > 0 or self.policy_delay > 1) else "ddpg"
+
+    def replace(self, **changes) -> DDPGConfig:
+        """A copy with some fields changed (unknown field names raise a clear error)."""
+        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
+        if unknown:
+            valid = ", ".join(f.name for f in dataclasses.fields(self))
+            raise ValueError(f"unknown DDPGConfig field(s) {unknown}; valid fields: {valid}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> DDPGConfig:
+        return cls().replace(**{k: (tuple(v) if k == "hidden" else v) for k, v in values.items()})
+
+
+PRESETS: dict[str, DDPGConfig] = {
+    # Tuned on Pendulum-v1 here (see benchmarks/pendulum.py): small nets keep each update cheap on a CPU,
+    # gamma 0.98 as in the RL Zoo (a 50-step horizon is plenty for a swing-up), a short random warm-up.
+    "pendulum": DDPGConfig(
+        name="pendulum", hidden=(64, 64), actor_lr=1e-3, critic_lr=1e-3, gamma=0.98, tau=0.005,
+        buffer_size=100_000, batch_size=128, learning_starts=1_000, noise="gaussian", noise_sigma=0.1,
+    ),
+    "paper": DDPGConfig(
+        name="paper", hidden=(400, 300), actor_lr=1e-4, critic_lr=1e-3, critic_weight_decay=1e-2, gamma=0.99,
+        tau=0.001, buffer_size=1_000_000, batch_size=64, learning_starts=64, noise="ou", noise_sigma=0.2,
+        ou_theta=0.15, ou_dt=1.0,
+    ),
+    "article": DDPGConfig(
+        name="article", hidden=(256, 256), actor_lr=1e-3, critic_lr=1e-4, gamma=0.99, tau=0.001,
+        buffer_size=1_000_000, batch_size=64, learning_starts=64, noise="gaussian", noise_sigma=0.05,
+    ),
+}
+
+
+def preset(name: str = "pendulum", **overrides) -> DDPGConfig:
+    """The named preset, with optional field overrides: preset("pendulum", batch_size=64)."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
+    return PRESETS[name].replace(**overrides) if overrides else PRESETS[name]
+
+
+def with_algo(config: DDPGConfig, algo: str) -> DDPGConfig:
+    """Turn TD3's three ideas on ("td3") or off ("ddpg") in a config, keeping everything else."""
+    if algo == "td3":
+        return config.replace(twin_critics=True, target_policy_noise=0.2, target_noise_clip=0.5, policy_delay=2)
+    if algo == "ddpg":
+        return config.replace(twin_critics=False, target_policy_noise=0.0, policy_delay=1)
+    raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
