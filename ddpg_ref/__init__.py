@@ -24,8 +24,26 @@ from ddpg_ref.targets import hard_update, soft_update
 from ddpg_ref.train import CheckpointError, TrainResult, evaluate, load_agent, train
 
 __all__ = [
-    "Actor", "Batch", "CheckpointError", "Critic", "DDPGAgent", "DDPGConfig", "GaussianNoise",
-    "OrnsteinUhlenbeckNoise", "PRESETS", "ReplayBuffer", "TrainResult", "actor_loss", "critic_loss", "evaluate",
-    "hard_update", "load_agent", "preset", "soft_update", "td_target", "train", "with_algo",
+    "Actor",
+    "Batch",
+    "CheckpointError",
+    "Critic",
+    "DDPGAgent",
+    "DDPGConfig",
+    "GaussianNoise",
+    "OrnsteinUhlenbeckNoise",
+    "PRESETS",
+    "ReplayBuffer",
+    "TrainResult",
+    "actor_loss",
+    "critic_loss",
+    "evaluate",
+    "hard_update",
+    "load_agent",
+    "preset",
+    "soft_update",
+    "td_target",
+    "train",
+    "with_algo",
 ]
 __version__ = "0.1.0"

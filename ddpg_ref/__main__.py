@@ -49,14 +49,28 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     config = build_config(args)
     out = Path(args.out)
-    result = train(config, env_id=args.env, steps=args.steps, seed=args.seed, out_dir=out, resume=args.resume,
-                   progress=not args.no_progress, env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"))
-    save_learning_curves([out], out / "learning_curve.png", title=f"{config.algo.upper()} on {args.env}, seed {args.seed}")
+    result = train(
+        config,
+        env_id=args.env,
+        steps=args.steps,
+        seed=args.seed,
+        out_dir=out,
+        resume=args.resume,
+        progress=not args.no_progress,
+        env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
+    )
+    save_learning_curves(
+        [out], out / "learning_curve.png", title=f"{config.algo.upper()} on {args.env}, seed {args.seed}"
+    )
     if result.interrupted:
         return 130
     returns = np.asarray(result.final_returns)
-    print(f"Final evaluation ({len(returns)} episodes, deterministic policy): {returns.mean():.1f} +- {returns.std():.1f}")
-    print(f"{result.steps} steps in {result.wall_time:.1f} s; wrote {out}/metrics.csv, checkpoint.pt, learning_curve.png")
+    print(
+        f"Final evaluation ({len(returns)} episodes, deterministic policy): {returns.mean():.1f} +- {returns.std():.1f}"
+    )
+    print(
+        f"{result.steps} steps in {result.wall_time:.1f} s; wrote {out}/metrics.csv, checkpoint.pt, learning_curve.png"
+    )
     return 0
 
 
@@ -70,13 +84,22 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         from ddpg_ref.plots import animate_policy
 
         animate_policy(agent.act, env_id=env_id, seed=args.seed, path=args.gif)
-    summary = {"checkpoint": str(args.checkpoint), "env_id": env_id, "episodes": args.episodes, "seed": args.seed,
-               "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
+    summary = {
+        "checkpoint": str(args.checkpoint),
+        "env_id": env_id,
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "mean": float(np.mean(returns)),
+        "std": float(np.std(returns)),
+        "returns": returns,
+    }
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"{env_id}: {summary['mean']:.1f} +- {summary['std']:.1f} over {args.episodes} episodes (seeds "
-              f"{args.seed}..{args.seed + args.episodes - 1})" + (f"; animation in {args.gif}" if args.gif else ""))
+        print(
+            f"{env_id}: {summary['mean']:.1f} +- {summary['std']:.1f} over {args.episodes} episodes (seeds "
+            f"{args.seed}..{args.seed + args.episodes - 1})" + (f"; animation in {args.gif}" if args.gif else "")
+        )
     return 0
 
 
@@ -90,27 +113,47 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m ddpg_ref", description="Train, evaluate and plot DDPG / TD3 agents.")
+    parser = argparse.ArgumentParser(
+        prog="python -m ddpg_ref", description="Train, evaluate and plot DDPG / TD3 agents."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("train", help="train an agent and write metrics.csv, checkpoint.pt and learning_curve.png",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = sub.add_parser(
+        "train",
+        help="train an agent and write metrics.csv, checkpoint.pt and learning_curve.png",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     p.add_argument("--env", default="Pendulum-v1", help="any gymnasium env id with a continuous (Box) action space")
     p.add_argument("--steps", type=int, default=20_000, help="env steps to train for")
     p.add_argument("--seed", type=int, default=0, help="seeds the weights, noise, buffer and env")
     p.add_argument("--out", default="runs/latest", help="output directory")
     p.add_argument("--preset", default="pendulum", choices=sorted(PRESETS), help="hyperparameter preset")
-    p.add_argument("--algo", default="ddpg", choices=["ddpg", "td3"], help="td3 adds twin critics, target smoothing, delay")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a config field, e.g. --set batch_size=64 --set hidden=256,256 (repeatable)")
-    p.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
-                   help="passed to gymnasium.make, e.g. --env-kwarg integrator=gym (repeatable)")
+    p.add_argument(
+        "--algo", default="ddpg", choices=["ddpg", "td3"], help="td3 adds twin critics, target smoothing, delay"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a config field, e.g. --set batch_size=64 --set hidden=256,256 (repeatable)",
+    )
+    p.add_argument(
+        "--env-kwarg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="passed to gymnasium.make, e.g. --env-kwarg integrator=gym (repeatable)",
+    )
     p.add_argument("--resume", action="store_true", help="continue exactly from OUT/checkpoint.pt")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("evaluate", help="evaluate a checkpoint's deterministic policy",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = sub.add_parser(
+        "evaluate",
+        help="evaluate a checkpoint's deterministic policy",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     p.add_argument("checkpoint", help="a checkpoint.pt written by train")
     p.add_argument("--episodes", type=int, default=20, help="number of episodes (seeds SEED, SEED+1, ...)")
     p.add_argument("--seed", type=int, default=1_000_000, help="seed of the first episode")

@@ -20,7 +20,7 @@ from ddpg_ref.targets import soft_update
 
 
 def resolve_device(device: str = "auto") -> torch.device:
-    """"auto" picks CUDA when present, else the CPU."""
+    """ "auto" picks CUDA when present, else the CPU."""
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if str(device).startswith("cuda") and not torch.cuda.is_available():
@@ -31,7 +31,9 @@ def resolve_device(device: str = "auto") -> torch.device:
 def make_noise(config: DDPGConfig, act_dim: int, seed: int | None) -> GaussianNoise | OrnsteinUhlenbeckNoise:
     """The exploration noise the config names, in normalised action units."""
     if config.noise == "ou":
-        return OrnsteinUhlenbeckNoise(act_dim, theta=config.ou_theta, sigma=config.noise_sigma, dt=config.ou_dt, seed=seed)
+        return OrnsteinUhlenbeckNoise(
+            act_dim, theta=config.ou_theta, sigma=config.noise_sigma, dt=config.ou_dt, seed=seed
+        )
     return GaussianNoise(act_dim, sigma=config.noise_sigma, seed=seed)
 
 
@@ -43,8 +45,15 @@ def make_adam(params, lr: float, weight_decay: float = 0.0) -> torch.optim.Adam:
 class DDPGAgent:
     """Everything that learns. Build it with the env's sizes and bounds; `act` picks actions, `update` learns."""
 
-    def __init__(self, obs_dim: int, act_dim: int, action_low, action_high, config: DDPGConfig | None = None,
-                 seed: int | None = None):
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        action_low,
+        action_high,
+        config: DDPGConfig | None = None,
+        seed: int | None = None,
+    ):
         self.config = config = config or DDPGConfig()
         self.device = resolve_device(config.device)
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
@@ -53,14 +62,16 @@ class DDPGAgent:
         if seed is not None:
             torch.manual_seed(seed)  # the initial weights
         self.actor = Actor(obs_dim, act_dim, self.action_low, self.action_high, config.hidden).to(self.device)
-        self.critics = [Critic(obs_dim, act_dim, config.hidden).to(self.device)
-                        for _ in range(2 if config.twin_critics else 1)]
+        self.critics = [
+            Critic(obs_dim, act_dim, config.hidden).to(self.device) for _ in range(2 if config.twin_critics else 1)
+        ]
         # Target networks start as exact copies and are only ever moved by soft_update, never by an optimiser.
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_targets = [copy.deepcopy(c).requires_grad_(False) for c in self.critics]
         self.actor_optimizer = make_adam(self.actor.parameters(), config.actor_lr)
-        self.critic_optimizer = make_adam([p for c in self.critics for p in c.parameters()], config.critic_lr,
-                                          config.critic_weight_decay)
+        self.critic_optimizer = make_adam(
+            [p for c in self.critics for p in c.parameters()], config.critic_lr, config.critic_weight_decay
+        )
         self.noise = make_noise(config, act_dim, seed)
         self.updates = 0  # critic updates done so far
         self._low = torch.as_tensor(self.action_low, device=self.device)
@@ -79,7 +90,9 @@ class DDPGAgent:
         """
         obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
         if obs_t.shape[-1] != self.obs_dim or obs_t.ndim not in (1, 2):
-            raise ValueError(f"act expects obs of shape ({self.obs_dim},) or (N, {self.obs_dim}), got {tuple(obs_t.shape)}")
+            raise ValueError(
+                f"act expects obs of shape ({self.obs_dim},) or (N, {self.obs_dim}), got {tuple(obs_t.shape)}"
+            )
         action = self.actor(obs_t.reshape(-1, self.obs_dim)).cpu().numpy().reshape(*obs_t.shape[:-1], self.act_dim)
         if explore:
             scale = (self.action_high - self.action_low) / 2
@@ -98,8 +111,9 @@ class DDPGAgent:
             next_actions = self.actor_target(next_obs)
             if cfg.target_policy_noise > 0:  # TD3: target policy smoothing
                 scale = self.actor.action_scale
-                eps = (torch.randn_like(next_actions) * cfg.target_policy_noise).clamp(-cfg.target_noise_clip,
-                                                                                      cfg.target_noise_clip)
+                eps = (torch.randn_like(next_actions) * cfg.target_policy_noise).clamp(
+                    -cfg.target_noise_clip, cfg.target_noise_clip
+                )
                 next_actions = torch.max(torch.min(next_actions + eps * scale, self._high), self._low)
             next_q = self.critic_targets[0](next_obs, next_actions)
             for target in self.critic_targets[1:]:  # TD3: clipped double Q, the smaller of the two
@@ -133,7 +147,8 @@ class DDPGAgent:
             "critic_targets": [c.state_dict() for c in self.critic_targets],
             "actor_optimizer": self.actor_optimizer.state_dict(),
             "critic_optimizer": self.critic_optimizer.state_dict(),
-            "noise": {k: v for k, v in vars(self.noise).items() if k != "rng"} | {"rng": self.noise.rng.bit_generator.state},
+            "noise": {k: v for k, v in vars(self.noise).items() if k != "rng"}
+            | {"rng": self.noise.rng.bit_generator.state},
             "updates": self.updates,
         }
 

@@ -75,7 +75,9 @@ class ReplayBuffer:
                 "wait until the buffer holds at least one batch (see learning_starts)"
             )
         idx = self.rng.integers(0, self.size, size=batch_size)
-        return Batch(*(self._tensor(a[idx]) for a in (self.obs, self.actions, self.rewards, self.next_obs, self.terminated)))
+        return Batch(
+            *(self._tensor(a[idx]) for a in (self.obs, self.actions, self.rewards, self.next_obs, self.terminated))
+        )
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(array).to(self.device)
@@ -91,10 +93,17 @@ class ReplayBuffer:
         """Everything needed to restore the buffer exactly (used by checkpoints)."""
         n = self.size
         return {
-            "capacity": self.capacity, "obs_dim": self.obs_dim, "act_dim": self.act_dim,
-            "index": self.index, "size": n, "rng": self.rng.bit_generator.state,
-            "obs": self.obs[:n].copy(), "actions": self.actions[:n].copy(), "rewards": self.rewards[:n].copy(),
-            "next_obs": self.next_obs[:n].copy(), "terminated": self.terminated[:n].copy(),
+            "capacity": self.capacity,
+            "obs_dim": self.obs_dim,
+            "act_dim": self.act_dim,
+            "index": self.index,
+            "size": n,
+            "rng": self.rng.bit_generator.state,
+            "obs": self.obs[:n].copy(),
+            "actions": self.actions[:n].copy(),
+            "rewards": self.rewards[:n].copy(),
+            "next_obs": self.next_obs[:n].copy(),
+            "terminated": self.terminated[:n].copy(),
         }
 
     def load_state_dict(self, state: dict) -> None:

@@ -90,7 +90,7 @@ class DDPGConfig:
 
     @property
     def algo(self) -> str:
-        """"td3" when any TD3 feature is on, else "ddpg"."""
+        """ "td3" when any TD3 feature is on, else "ddpg"."""
         return "td3" if (self.twin_critics or self.target_policy_noise > 0 or self.policy_delay > 1) else "ddpg"
 
     def replace(self, **changes) -> DDPGConfig:
@@ -113,17 +113,46 @@ PRESETS: dict[str, DDPGConfig] = {
     # Tuned on Pendulum-v1 here (see benchmarks/pendulum.py): small nets keep each update cheap on a CPU,
     # gamma 0.98 as in the RL Zoo (a 50-step horizon is plenty for a swing-up), a short random warm-up.
     "pendulum": DDPGConfig(
-        name="pendulum", hidden=(64, 64), actor_lr=1e-3, critic_lr=1e-3, gamma=0.98, tau=0.005,
-        buffer_size=100_000, batch_size=128, learning_starts=1_000, noise="gaussian", noise_sigma=0.1,
+        name="pendulum",
+        hidden=(64, 64),
+        actor_lr=1e-3,
+        critic_lr=1e-3,
+        gamma=0.98,
+        tau=0.005,
+        buffer_size=100_000,
+        batch_size=128,
+        learning_starts=1_000,
+        noise="gaussian",
+        noise_sigma=0.1,
     ),
     "paper": DDPGConfig(
-        name="paper", hidden=(400, 300), actor_lr=1e-4, critic_lr=1e-3, critic_weight_decay=1e-2, gamma=0.99,
-        tau=0.001, buffer_size=1_000_000, batch_size=64, learning_starts=64, noise="ou", noise_sigma=0.2,
-        ou_theta=0.15, ou_dt=1.0,
+        name="paper",
+        hidden=(400, 300),
+        actor_lr=1e-4,
+        critic_lr=1e-3,
+        critic_weight_decay=1e-2,
+        gamma=0.99,
+        tau=0.001,
+        buffer_size=1_000_000,
+        batch_size=64,
+        learning_starts=64,
+        noise="ou",
+        noise_sigma=0.2,
+        ou_theta=0.15,
+        ou_dt=1.0,
     ),
     "article": DDPGConfig(
-        name="article", hidden=(256, 256), actor_lr=1e-3, critic_lr=1e-4, gamma=0.99, tau=0.001,
-        buffer_size=1_000_000, batch_size=64, learning_starts=64, noise="gaussian", noise_sigma=0.05,
+        name="article",
+        hidden=(256, 256),
+        actor_lr=1e-3,
+        critic_lr=1e-4,
+        gamma=0.99,
+        tau=0.001,
+        buffer_size=1_000_000,
+        batch_size=64,
+        learning_starts=64,
+        noise="gaussian",
+        noise_sigma=0.05,
     ),
 }
 

@@ -39,8 +39,15 @@ class OrnsteinUhlenbeckNoise:
     whole Pendulum episode. Call reset() at the start of every episode.
     """
 
-    def __init__(self, act_dim: int, theta: float = 0.15, sigma: float = 0.2, dt: float = 1.0, mu: float = 0.0,
-                 seed: int | None = None):
+    def __init__(
+        self,
+        act_dim: int,
+        theta: float = 0.15,
+        sigma: float = 0.2,
+        dt: float = 1.0,
+        mu: float = 0.0,
+        seed: int | None = None,
+    ):
         if theta < 0 or sigma < 0 or dt <= 0:
             raise ValueError(f"OrnsteinUhlenbeckNoise: need theta >= 0, sigma >= 0, dt > 0; got {theta}, {sigma}, {dt}")
         self.act_dim, self.theta, self.sigma, self.dt, self.mu = act_dim, theta, sigma, dt, mu
@@ -50,7 +57,9 @@ class OrnsteinUhlenbeckNoise:
     def noise(self) -> np.ndarray:
         """Advance the process one step and return its value, shape (act_dim,)."""
         # Pitfall: the increment must be Gaussian (standard_normal), not uniform on [0, 1).
-        dx = self.theta * (self.mu - self.x) * self.dt + self.sigma * np.sqrt(self.dt) * self.rng.standard_normal(self.act_dim)
+        dx = self.theta * (self.mu - self.x) * self.dt + self.sigma * np.sqrt(self.dt) * self.rng.standard_normal(
+            self.act_dim
+        )
         self.x = self.x + dx
         return self.x.copy()
 

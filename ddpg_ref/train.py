@@ -35,8 +35,17 @@ from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import ReplayBuffer
 from ddpg_ref.config import DDPGConfig, preset
 
-METRIC_FIELDS = ("step", "episode", "episode_return", "eval_mean", "eval_std", "critic_loss", "actor_loss", "mean_q",
-                 "time_s")
+METRIC_FIELDS = (
+    "step",
+    "episode",
+    "episode_return",
+    "eval_mean",
+    "eval_std",
+    "critic_loss",
+    "actor_loss",
+    "mean_q",
+    "time_s",
+)
 CHECKPOINT_FORMAT = "ddpg_ref-checkpoint"
 CHECKPOINT_VERSION = 1
 EVAL_SEED = 1_000_000  # evaluation episode i is reset with seed EVAL_SEED + i, whatever the training seed
@@ -71,12 +80,19 @@ def make_env(env_id: str, **env_kwargs) -> gym.Env:
         raise ValueError(f"{env_id}: DDPG needs a continuous (Box) 1-D action space, got {env.action_space}")
     if not isinstance(env.observation_space, gym.spaces.Box) or len(env.observation_space.shape) != 1:
         env.close()
-        raise ValueError(f"{env_id}: this implementation needs a flat Box observation space, got {env.observation_space}")
+        raise ValueError(
+            f"{env_id}: this implementation needs a flat Box observation space, got {env.observation_space}"
+        )
     return env
 
 
-def evaluate(agent_or_checkpoint: DDPGAgent | str | Path, env_id: str | None = None, episodes: int = 20,
-             seed: int = EVAL_SEED, env_kwargs: dict | None = None) -> list[float]:
+def evaluate(
+    agent_or_checkpoint: DDPGAgent | str | Path,
+    env_id: str | None = None,
+    episodes: int = 20,
+    seed: int = EVAL_SEED,
+    env_kwargs: dict | None = None,
+) -> list[float]:
     """Returns of `episodes` episodes of the deterministic policy mu(s) (no noise); episode i uses seed + i.
 
     All episodes run side by side in lockstep, so the actor is called once per time step on a batch (N, obs_dim).
@@ -104,9 +120,16 @@ def evaluate(agent_or_checkpoint: DDPGAgent | str | Path, env_id: str | None = N
     return returns.tolist()
 
 
-def train(config: DDPGConfig | str | None = None, env_id: str = "Pendulum-v1", steps: int = 20_000, seed: int = 0,
-          out_dir: str | Path | None = None, resume: bool = False, progress: bool = True,
-          env_kwargs: dict | None = None) -> TrainResult:
+def train(
+    config: DDPGConfig | str | None = None,
+    env_id: str = "Pendulum-v1",
+    steps: int = 20_000,
+    seed: int = 0,
+    out_dir: str | Path | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    env_kwargs: dict | None = None,
+) -> TrainResult:
     """Train DDPG (or TD3, per the config) for `steps` env steps.
 
     With out_dir, writes out_dir/metrics.csv as it goes and out_dir/checkpoint.pt every checkpoint_every steps,
@@ -121,7 +144,7 @@ def train(config: DDPGConfig | str | None = None, env_id: str = "Pendulum-v1", s
     torch.set_num_threads(config.torch_threads)
     started = time.perf_counter()
 
-    # Seeding: torch (weights, TD3 noise), one NumPy Generator each for the buffer and the noise, the env, its action space.
+    # Seeding: torch (weights, TD3 noise), a NumPy Generator each for the buffer and the noise, the env, its actions.
     torch.manual_seed(seed)
     buffer_seed, noise_seed = np.random.SeedSequence(seed).generate_state(2)
     env = make_env(env_id, **env_kwargs)
@@ -149,8 +172,14 @@ def train(config: DDPGConfig | str | None = None, env_id: str = "Pendulum-v1", s
     counts = {"critic_loss": 0, "actor_loss": 0, "mean_q": 0}
     first_step, t0 = loop["step"], time.perf_counter() - loop["elapsed"]
     final_returns: list[float] = []
-    bar = tqdm(total=steps, initial=first_step, disable=not progress, unit="step", dynamic_ncols=True,
-               desc=f"{config.algo} {env_id} seed {seed}")
+    bar = tqdm(
+        total=steps,
+        initial=first_step,
+        disable=not progress,
+        unit="step",
+        dynamic_ncols=True,
+        desc=f"{config.algo} {env_id} seed {seed}",
+    )
     stop = _StopOnCtrlC()
     with stop:
         for step in range(first_step, steps):
@@ -208,11 +237,15 @@ def train(config: DDPGConfig | str | None = None, env_id: str = "Pendulum-v1", s
     env.close()
     if loop["step"] < steps:  # stopped early: no final evaluation
         final_returns = []
-    if stop.requested and progress:
-        print(f"\nInterrupted at step {loop['step']}: checkpoint and metrics saved in {out_dir}; "
-              "continue with --resume." if out_dir else f"\nInterrupted at step {loop['step']}.")
-    return TrainResult(agent, metrics, final_returns, loop["step"], time.perf_counter() - started, out_dir,
-                       stop.requested)
+    if stop.requested:
+        print(
+            f"\nInterrupted at step {loop['step']}: checkpoint and metrics saved in {out_dir}; continue with --resume."
+            if out_dir
+            else f"\nInterrupted at step {loop['step']}."
+        )
+    return TrainResult(
+        agent, metrics, final_returns, loop["step"], time.perf_counter() - started, out_dir, stop.requested
+    )
 
 
 def _eval_note(metrics: list[dict]) -> str:
@@ -247,6 +280,7 @@ class _StopOnCtrlC:
 
 # ----- metrics.csv -----------------------------------------------------------------------------------------------
 
+
 def _write_metrics(path: Path, rows: list[dict]) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, METRIC_FIELDS)
@@ -261,20 +295,41 @@ def _append_metrics(path: Path, row: dict) -> None:
 
 # ----- checkpoints -----------------------------------------------------------------------------------------------
 
-def _save_checkpoint(path: Path, agent: DDPGAgent, buffer: ReplayBuffer, env: gym.Env, obs: np.ndarray, loop: dict,
-                     metrics: list[dict], config: DDPGConfig, env_id: str, env_kwargs: dict) -> None:
+
+def _save_checkpoint(
+    path: Path,
+    agent: DDPGAgent,
+    buffer: ReplayBuffer,
+    env: gym.Env,
+    obs: np.ndarray,
+    loop: dict,
+    metrics: list[dict],
+    config: DDPGConfig,
+    env_id: str,
+    env_kwargs: dict,
+) -> None:
     """Write atomically (temp file, then rename) so an interrupted save never leaves a corrupt checkpoint."""
     try:
         env_state = pickle.dumps(env)  # the env mid-episode (its state and RNG), for an exact resume
     except Exception:  # some envs cannot be pickled; resume then starts a fresh episode
         env_state = None
     payload = {
-        "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
-        "env_id": env_id, "env_kwargs": env_kwargs, "config": config.to_dict(),
-        "obs_dim": agent.obs_dim, "act_dim": agent.act_dim,
-        "action_low": agent.action_low, "action_high": agent.action_high,
-        "agent": agent.state_dict(), "buffer": buffer.state_dict(), "torch_rng": torch.get_rng_state(),
-        "env_state": env_state, "obs": obs, "loop": dict(loop), "metrics": list(metrics),
+        "format": CHECKPOINT_FORMAT,
+        "version": CHECKPOINT_VERSION,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "config": config.to_dict(),
+        "obs_dim": agent.obs_dim,
+        "act_dim": agent.act_dim,
+        "action_low": agent.action_low,
+        "action_high": agent.action_high,
+        "agent": agent.state_dict(),
+        "buffer": buffer.state_dict(),
+        "torch_rng": torch.get_rng_state(),
+        "env_state": env_state,
+        "obs": obs,
+        "loop": dict(loop),
+        "metrics": list(metrics),
     }
     tmp = path.with_suffix(".tmp")
     torch.save(payload, tmp)
@@ -297,8 +352,9 @@ def read_checkpoint(path: str | Path) -> dict:
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path} is not a ddpg_ref checkpoint (no '{CHECKPOINT_FORMAT}' marker)")
     if payload.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(f"{path} has checkpoint version {payload.get('version')}, this code reads "
-                              f"version {CHECKPOINT_VERSION}")
+        raise CheckpointError(
+            f"{path} has checkpoint version {payload.get('version')}, this code reads version {CHECKPOINT_VERSION}"
+        )
     return payload
 
 
@@ -315,19 +371,27 @@ def load_agent(path: str | Path, device: str = "auto") -> tuple[DDPGAgent, dict]
     return agent, meta
 
 
-def _restore(path: Path, agent: DDPGAgent, buffer: ReplayBuffer, env: gym.Env, config: DDPGConfig, env_id: str,
-             env_kwargs: dict):
+def _restore(
+    path: Path, agent: DDPGAgent, buffer: ReplayBuffer, env: gym.Env, config: DDPGConfig, env_id: str, env_kwargs: dict
+):
     """Put the saved state back into freshly built objects; refuse a checkpoint from another env or config."""
     payload = read_checkpoint(path)
     if payload["env_id"] != env_id or payload["env_kwargs"] != env_kwargs:
-        raise CheckpointError(f"{path} was trained on {payload['env_id']} {payload['env_kwargs'] or ''}, "
-                              f"not on {env_id} {env_kwargs or ''}; use another --out directory")
+        raise CheckpointError(
+            f"{path} was trained on {payload['env_id']} {payload['env_kwargs'] or ''}, "
+            f"not on {env_id} {env_kwargs or ''}; use another --out directory"
+        )
     saved = DDPGConfig.from_dict(payload["config"])
     if saved != config:
-        diff = {k: (v, getattr(config, k)) for k, v in saved.to_dict().items()
-                if k != "name" and getattr(config, k) != getattr(saved, k)}
-        raise CheckpointError(f"{path} was trained with a different config (saved vs now: {diff}); "
-                              "resume with the same preset and options")
+        diff = {
+            k: (v, getattr(config, k))
+            for k, v in saved.to_dict().items()
+            if k != "name" and getattr(config, k) != getattr(saved, k)
+        }
+        raise CheckpointError(
+            f"{path} was trained with a different config (saved vs now: {diff}); "
+            "resume with the same preset and options"
+        )
     try:
         agent.load_state_dict(payload["agent"])
         buffer.load_state_dict(payload["buffer"])

@@ -1,0 +1,389 @@
+"""A Pymunk rigid-body version of gymnasium's ``Pendulum-v1``.
+
+The system
+----------
+A uniform rod of mass ``m`` (kg) and length ``l`` (m) hangs from a frictionless pivot at one end, in gravity ``g``
+(m/s^2). The state is the angle ``theta`` (rad) and the angular velocity ``theta_dot`` (rad/s):
+
+* ``theta = 0`` is UPRIGHT (the rod points straight up from the pivot), angles grow counter-clockwise;
+* the action is a torque ``u`` (N m) about the pivot, counter-clockwise positive, clipped to ``+-max_torque``.
+
+The moment of inertia of a rod about its end is ``I = m l^2 / 3``; gravity pulls on the centre of mass at ``l / 2``
+with a torque ``m g (l / 2) sin(theta)``. Newton's law for rotation, ``I theta_ddot = torque``, gives::
+
+    theta_ddot = 3 g / (2 l) * sin(theta) + 3 u / (m l^2)
+
+The ``+ sin`` term means the upright position is unstable: the rod falls away from ``theta = 0`` unless the agent
+pushes it back. ``theta`` is never wrapped in the state; the observation ``[cos theta, sin theta, theta_dot]`` is
+continuous anyway. The mechanical energy (zero of potential height at the pivot) is::
+
+    E = 1/2 (m l^2 / 3) theta_dot^2 + m g (l / 2) cos(theta)      (joules)
+
+Reward, spaces, start states and the 200-step time limit are exactly those of ``Pendulum-v1``.
+
+Two integrators
+---------------
+``integrator="gym"``
+    Pendulum-v1's own update, one semi-implicit Euler step of ``dt = 0.05`` s, but computed by Pymunk::
+
+        theta_dot' = clip(theta_dot + dt * theta_ddot(theta, u), -max_speed, max_speed)
+        theta'     = theta + dt * theta_dot'
+
+    Pymunk does the velocity update and the pivot constraint; we then move the rod ourselves. Use it to check that
+    this environment is the same problem as Pendulum-v1 (observations agree to about 1e-5 over 50 steps).
+
+``integrator="physical"`` (default)
+    The rigid-body simulation: each env step is ``substeps`` Pymunk steps of ``dt / substeps`` s. Pymunk moves the
+    rod first (with the old velocity), then updates velocities and solves the pivot joint (symplectic Euler, in the
+    opposite order to Pendulum-v1). Raw Pymunk lets the rod creep away from the pivot and loses energy (a free swing
+    loses most of its 5 J in 10 s at one step per 0.05 s), so a ``position_func`` re-pins the rod to the pivot after
+    every position update. Energy then stays within a few hundredths of a joule and one env step is about ten times
+    closer to the exact solution than Pendulum-v1's formula. ``theta_dot`` is clipped to ``max_speed`` after the whole
+    env step, as in Pendulum-v1.
+
+Pymunk model: ``Space(gravity=(0, -g))`` (y up), a dynamic ``Body(mass=m, moment=m l^2 / 12)`` whose local y axis runs
+along the rod with its centre of gravity at ``(0, l / 2)``, a radius-0 ``Segment`` from ``(0, 0)`` to ``(0, l)`` without
+shape mass, and a ``PivotJoint`` between the static body and the rod end at the origin. ``body.angle`` is ``theta``
+(Pymunk angles are counter-clockwise too) and ``body.torque`` is ``u``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium
+import numpy as np
+import pymunk
+from gymnasium import spaces
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Polygon
+
+INTEGRATORS = ("gym", "physical")
+DEFAULT_X_INIT = math.pi  # start angle drawn from U(-x_init, x_init), as in Pendulum-v1
+DEFAULT_Y_INIT = 1.0  # start angular velocity drawn from U(-y_init, y_init)
+
+
+def angle_normalize(x: float) -> float:
+    """Wrap an angle (rad) to [-pi, pi)."""
+    return ((x + np.pi) % (2 * np.pi)) - np.pi
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+# Drawing (matplotlib only: no pyplot, no pygame, no display)
+# ----------------------------------------------------------------------------------------------------------------------
+
+_ROD_COLOR = (0.8, 0.3, 0.3)
+_ARROW_COLOR = (0.15, 0.35, 0.75)
+_ARROW_RADIUS = 0.35  # radius of the torque arc, in rod lengths
+_ARROW_MAX_SWEEP = 1.5 * np.pi  # arc length (rad) drawn for |u| = max_torque
+
+
+class _PendulumDrawer:
+    """A Figure with the pendulum's artists, redrawn in place for each frame (much faster than a new Figure)."""
+
+    def __init__(self, size: int) -> None:
+        if not isinstance(size, (int, np.integer)) or size < 16:
+            raise ValueError(f"size must be an int >= 16 pixels, got {size!r}")
+        self.size = int(size)
+        # 4 x 4 inches at size/4 dpi: line widths (in points) scale with the image.
+        self.fig = Figure(figsize=(4, 4), dpi=self.size / 4, facecolor="white")
+        self.canvas = FigureCanvasAgg(self.fig)
+        ax = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        ax.set_xlim(-1.3, 1.3)
+        ax.set_ylim(-1.3, 1.3)
+        ax.set_aspect("equal")
+        ax.axis("off")
+        self.arc = Line2D([], [], color=_ARROW_COLOR, linewidth=4, solid_capstyle="butt")
+        self.head = Polygon(np.zeros((3, 2)), closed=True, color=_ARROW_COLOR)
+        self.rod = Line2D([0.0, 0.0], [0.0, 1.0], color=_ROD_COLOR, linewidth=14, solid_capstyle="round")
+        self.pivot = Circle((0.0, 0.0), 0.05, color="black", zorder=3)
+        ax.add_line(self.arc)
+        ax.add_patch(self.head)
+        ax.add_line(self.rod)
+        ax.add_patch(self.pivot)
+
+    def draw(self, theta: float, torque: float, max_torque: float) -> np.ndarray:
+        """Render one frame: (size, size, 3) uint8."""
+        # The rod points along the body's local +y axis: upright at theta = 0, counter-clockwise for theta > 0.
+        self.rod.set_data([0.0, -math.sin(theta)], [0.0, math.cos(theta)])
+        frac = min(abs(float(torque)) / max_torque, 1.0) if max_torque > 0 else 0.0
+        if frac > 1e-3:
+            # A circular arrow round the pivot: its length shows |u|, it turns counter-clockwise for u > 0.
+            sign = 1.0 if torque > 0 else -1.0
+            # Centred opposite the rod so that the rod never hides it.
+            start = theta - sign * 0.5 * frac * _ARROW_MAX_SWEEP - np.pi / 2
+            end = start + sign * frac * _ARROW_MAX_SWEEP
+            angles = np.linspace(start, end, 40)
+            self.arc.set_data(_ARROW_RADIUS * np.cos(angles), _ARROW_RADIUS * np.sin(angles))
+            tip = _ARROW_RADIUS * np.array([math.cos(end), math.sin(end)])
+            tangent = sign * np.array([-math.sin(end), math.cos(end)])
+            normal = np.array([math.cos(end), math.sin(end)])
+            head = 0.06 + 0.06 * frac
+            self.head.set_xy(np.array([tip + tangent * head, tip + normal * head * 0.8, tip - normal * head * 0.8]))
+            self.arc.set_visible(True)
+            self.head.set_visible(True)
+        else:
+            self.arc.set_visible(False)
+            self.head.set_visible(False)
+        self.canvas.draw()
+        frame = np.asarray(self.canvas.buffer_rgba())[..., :3]
+        return np.array(frame, dtype=np.uint8)  # copy: the canvas buffer is reused by the next draw
+
+    def close(self) -> None:
+        self.fig.clear()
+
+
+def draw_pendulum(theta: float, torque: float = 0.0, max_torque: float = 2.0, size: int = 256) -> np.ndarray:
+    """Draw a pendulum at angle ``theta`` (rad, 0 = upright, counter-clockwise positive) as an RGB image.
+
+    The rod is red, the pivot black, and a blue curved arrow round the pivot shows the torque ``torque`` (N m): its
+    length grows with ``|torque| / max_torque`` and it turns counter-clockwise for a positive torque. No arrow is drawn
+    for a zero torque. Works for any source of angles, e.g. gymnasium's Pendulum-v1 via ``atan2(obs[1], obs[0])``.
+
+    Returns an array of shape (size, size, 3), dtype uint8. Builds a fresh matplotlib Figure on each call; the env's
+    ``render()`` reuses one and is faster.
+    """
+    drawer = _PendulumDrawer(size)
+    try:
+        return drawer.draw(float(theta), float(torque), float(max_torque))
+    finally:
+        drawer.close()
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+# The environment
+# ----------------------------------------------------------------------------------------------------------------------
+
+
+def _positive(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise ValueError unless it is a finite number > 0."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(x) or x <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return x
+
+
+def _bound(options: dict[str, Any], key: str, default: float) -> float:
+    """Read a reset bound (x_init / y_init) from ``options``."""
+    if key not in options:
+        return default
+    try:
+        x = float(options[key])
+    except (TypeError, ValueError):
+        raise ValueError(f"options[{key!r}] must be a number, got {options[key]!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"options[{key!r}] must be finite, got {options[key]!r}")
+    return x
+
+
+class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
+    """Pendulum-v1 simulated by Pymunk (see the module docstring for the physics and the two integrators).
+
+    Args:
+        render_mode: None or "rgb_array" (a (256, 256, 3) uint8 frame drawn with matplotlib).
+        integrator: "physical" (sub-stepped rigid body, the default) or "gym" (Pendulum-v1's exact update).
+        substeps: Pymunk steps per env step in "physical" mode (ignored by "gym").
+        g: gravity (m/s^2). m: rod mass (kg). l: rod length (m). dt: env step (s).
+        max_speed: clip on |theta_dot| (rad/s). max_torque: clip on |u| (N m).
+
+    Observation: float32 ``[cos theta, sin theta, theta_dot]`` in ``[-1, 1] x [-1, 1] x [-max_speed, max_speed]``.
+    Action: float32 ``[u]`` in ``[-max_torque, max_torque]``.
+    Reward: ``-(angle_normalize(theta)^2 + 0.1 theta_dot^2 + 0.001 u^2)`` from the state BEFORE the step and the
+    clipped torque, in [-16.27, 0] for the default constants. The env never terminates; ``gymnasium.make`` truncates
+    episodes at 200 steps.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        integrator: str = "physical",
+        substeps: int = 10,
+        g: float = 10.0,
+        m: float = 1.0,
+        l: float = 1.0,  # noqa: E741 (the rod length is called l in every textbook)
+        dt: float = 0.05,
+        max_speed: float = 8.0,
+        max_torque: float = 2.0,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {integrator!r}; valid integrators are {', '.join(INTEGRATORS)}")
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+            raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
+        self.render_mode = render_mode
+        self.integrator = integrator
+        self.substeps = int(substeps)
+        self.g = _positive("g", g)
+        self.m = _positive("m", m)
+        self.l = _positive("l", l)
+        self.dt = _positive("dt", dt)
+        self.max_speed = _positive("max_speed", max_speed)
+        self.max_torque = _positive("max_torque", max_torque)
+
+        high = np.array([1.0, 1.0, self.max_speed], dtype=np.float32)
+        self.observation_space = spaces.Box(low=-high, high=high, dtype=np.float32)
+        self.action_space = spaces.Box(low=-self.max_torque, high=self.max_torque, shape=(1,), dtype=np.float32)
+
+        self.last_u = 0.0  # last applied (clipped) torque, for render()
+        self._drawer: _PendulumDrawer | None = None
+        self._space: pymunk.Space
+        self._body: pymunk.Body
+        self._build_space(0.0, 0.0)  # so that state / step work even before the first reset
+
+    # -- the Pymunk model ----------------------------------------------------------------------------------------------
+
+    def _build_space(self, theta: float, theta_dot: float) -> None:
+        """A fresh Space (no cached joint impulses: every episode starts from the same hidden state)."""
+        space = pymunk.Space()
+        space.gravity = (0.0, -self.g)
+        body = pymunk.Body(mass=self.m, moment=self.m * self.l**2 / 12.0)  # moment about the centre of gravity
+        body.center_of_gravity = (0.0, self.l / 2.0)
+        rod = pymunk.Segment(body, (0.0, 0.0), (0.0, self.l), 0.0)  # radius 0, no shape mass: the body's values stand
+        pivot = pymunk.PivotJoint(space.static_body, body, (0.0, 0.0), (0.0, 0.0))
+        pivot.collide_bodies = False
+        if self.integrator == "physical":
+            body.position_func = self._drift_and_pin
+        else:
+            body.position_func = self._no_drift  # "gym" moves the rod itself after the velocity update
+        space.add(body, rod, pivot)
+        self._space, self._body = space, body
+        self._pin(theta, theta_dot)
+
+    def _pin(self, theta: float, theta_dot: float) -> None:
+        """Put the rod at angle ``theta`` with its end on the pivot, spinning at ``theta_dot`` about the pivot."""
+        body = self._body
+        body.angle = theta  # set the angle first: Pymunk rotates about the centre of gravity
+        body.position = (0.0, 0.0)  # body origin = the rod's end = the pivot
+        body.angular_velocity = theta_dot
+        # body.velocity is the centre of gravity's: omega x r with r = (-l/2 sin theta, l/2 cos theta).
+        half = self.l / 2.0
+        body.velocity = (-theta_dot * half * math.cos(theta), -theta_dot * half * math.sin(theta))
+
+    def _drift_and_pin(self, body: pymunk.Body, dt: float) -> None:
+        """Pymunk position_func ("physical"): turn the rod by omega * dt, then re-pin it to the pivot.
+
+        Pymunk's default moves the centre of gravity in a straight line, off the circle round the pivot; the joint
+        then pulls it back and the correction eats energy. Re-pinning keeps the rod exactly on the pivot.
+        """
+        omega = body.angular_velocity
+        self._pin(body.angle + omega * dt, omega)
+
+    @staticmethod
+    def _no_drift(body: pymunk.Body, dt: float) -> None:
+        """Pymunk position_func ("gym"): do not move; step() moves the rod after the velocity update."""
+
+    # -- state -------------------------------------------------------------------------------------------------------
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of ``[theta, theta_dot]`` (float64, theta not wrapped), like Pendulum-v1's ``state``."""
+        return np.array([self._body.angle, self._body.angular_velocity], dtype=np.float64)
+
+    def set_state(self, theta: float, theta_dot: float) -> np.ndarray:
+        """Place the pendulum at ``theta`` (rad) spinning at ``theta_dot`` (rad/s) and return the observation.
+
+        Useful to start a rollout from any state (phase portraits, value maps). Rebuilds the Space so no joint impulse
+        from before carries over. ``|theta_dot|`` must not exceed ``max_speed`` (the observation would leave its space).
+        """
+        theta, theta_dot = float(theta), float(theta_dot)
+        if not (math.isfinite(theta) and math.isfinite(theta_dot)):
+            raise ValueError(f"state must be finite, got theta={theta}, theta_dot={theta_dot}")
+        if abs(theta_dot) > self.max_speed:
+            raise ValueError(f"|theta_dot| must be <= max_speed={self.max_speed}, got {theta_dot}")
+        self._build_space(theta, theta_dot)
+        return self._get_obs()
+
+    def energy(self) -> float:
+        """Mechanical energy (J): ``1/2 (m l^2 / 3) theta_dot^2 + m g (l / 2) cos(theta)``."""
+        theta, theta_dot = self._body.angle, self._body.angular_velocity
+        return 0.5 * (self.m * self.l**2 / 3.0) * theta_dot**2 + self.m * self.g * (self.l / 2.0) * math.cos(theta)
+
+    def _get_obs(self) -> np.ndarray:
+        theta, theta_dot = self._body.angle, self._body.angular_velocity
+        return np.array([np.cos(theta), np.sin(theta), theta_dot], dtype=np.float32)
+
+    # -- gymnasium API -------------------------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        """Start a new episode: theta ~ U(-pi, pi), theta_dot ~ U(-1, 1), exactly Pendulum-v1's draw.
+
+        ``options={"x_init": a, "y_init": b}`` changes the bounds to U(-a, a) and U(-b, b).
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        high = np.array([_bound(options, "x_init", DEFAULT_X_INIT), _bound(options, "y_init", DEFAULT_Y_INIT)])
+        # ONE uniform draw of both numbers: this reproduces Pendulum-v1's start states bit for bit.
+        theta, theta_dot = self.np_random.uniform(low=-high, high=high)
+        self._build_space(float(theta), float(theta_dot))
+        self.last_u = 0.0
+        return self._get_obs(), {}
+
+    def _check_action(self, action: Any) -> np.ndarray:
+        """The action as a float (1,) array, clipped to the torque bounds; ValueError if it is malformed."""
+        a = np.asarray(action)
+        if a.size != 1:
+            raise ValueError(f"action must have shape (1,) (one torque), got shape {a.shape}")
+        if a.dtype not in (np.float32, np.float64):
+            if not np.issubdtype(a.dtype, np.number) or np.iscomplexobj(a):
+                raise ValueError(f"action must be a real number, got dtype {a.dtype}")
+            a = a.astype(np.float64)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN/inf: {a.reshape(-1)}")
+        return np.clip(a.reshape(1), -self.max_torque, self.max_torque)  # keeps float32 if the action was float32
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Apply the torque ``action[0]`` for ``dt`` s. Returns (obs, reward, terminated=False, truncated=False, {})."""
+        u = self._check_action(action)[0]  # a NumPy scalar, float32 when the action is float32 (see "gym" below)
+        theta, theta_dot = self._body.angle, self._body.angular_velocity
+        # Cost from the state BEFORE the step (easy to get wrong: computing it after shifts the reward by one step).
+        # Sum in float64: "python float + float32 scalar" is float32 under NumPy 2, which would round the whole cost.
+        cost = float(angle_normalize(theta) ** 2 + 0.1 * theta_dot**2) + float(0.001 * (u**2))
+        self.last_u = float(u)
+
+        body, space = self._body, self._space
+        if self.integrator == "gym":
+            # Pendulum-v1 computes its torque term 3 u / (m l^2) in float32 when u is float32 (NumPy 2 rules for
+            # "python float * float32 scalar"). Feeding Pymunk the torque that gives exactly that acceleration keeps
+            # the two in step; a float64 torque differs by ~1e-8 per step, which the chaotic swing blows up.
+            inertia = self.m * self.l**2 / 3.0  # moment about the pivot
+            body.torque = float(3.0 / (self.m * self.l**2) * u) * inertia
+            space.step(self.dt)  # position_func does nothing: only velocity update + pivot joint
+            new_theta_dot = min(max(body.angular_velocity, -self.max_speed), self.max_speed)
+            self._pin(theta + new_theta_dot * self.dt, new_theta_dot)  # velocity first, then position
+        else:
+            h = self.dt / self.substeps
+            for _ in range(self.substeps):
+                body.torque = float(u)  # Pymunk clears the torque after every step: set it before each one
+                space.step(h)
+            omega = body.angular_velocity
+            clipped = min(max(omega, -self.max_speed), self.max_speed)
+            if clipped != omega:
+                self._pin(body.angle, clipped)
+        return self._get_obs(), -cost, False, False, {}
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (256, 256, 3) uint8 of the rod, the pivot and the last torque, when render_mode="rgb_array"."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called without a render mode; create the env with render_mode='rgb_array' to get frames."
+            )
+            return None
+        if self._drawer is None:
+            self._drawer = _PendulumDrawer(256)
+        return self._drawer.draw(self._body.angle, self.last_u, self.max_torque)
+
+    def close(self) -> None:
+        """Release the cached matplotlib Figure."""
+        if self._drawer is not None:
+            self._drawer.close()
+            self._drawer = None
+        super().close()
