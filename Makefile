@@ -7,7 +7,7 @@ READY := $(VENV)/.ready
 .PHONY: demo test lint lab bench clean help
 
 help:
-	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about 1-2 minutes)"
+	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about a minute)"
 	@echo "make test   - set up, then run the whole test suite"
 	@echo "make lint   - ruff"
 	@echo "make lab    - open JupyterLab on the notebooks"
@@ -20,7 +20,7 @@ $(READY): environment.txt pyproject.toml
 	@touch $@
 
 demo: $(READY)
-	$(PY) -m ddpg_ref train --env Pendulum-v1 --steps 20000 --seed 0 --out runs/demo
+	$(PY) -m ddpg_ref train --env Pendulum-v1 --steps 10000 --seed 0 --out runs/demo
 	$(PY) -m ddpg_ref evaluate runs/demo/checkpoint.pt --episodes 20 --gif runs/demo/swingup.gif
 
 test: $(READY)
