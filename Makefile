@@ -4,11 +4,16 @@ VENV := .venv
 PY := $(VENV)/bin/python
 READY := $(VENV)/.ready
 
-.PHONY: demo test lint lab bench clean help
+.PHONY: demo test lint lab bench clean help exercises check-exercises grade
+
+SUBMISSION ?= exercises
+GRADE_JSON ?= results.json
 
 help:
 	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about a minute)"
 	@echo "make test   - set up, then run the whole test suite"
+	@echo "make grade  - grade your exercises (make grade SUBMISSION=path grades another folder)"
+	@echo "make exercises / make check-exercises - regenerate exercises/ from solutions/ / check they agree"
 	@echo "make lint   - ruff"
 	@echo "make lab    - open JupyterLab on the notebooks"
 	@echo "make bench  - run the benchmarks (tables in benchmarks/results/)"
@@ -23,8 +28,17 @@ demo: $(READY)
 	$(PY) -m ddpg_ref train --env Pendulum-v1 --steps 10000 --seed 0 --out runs/demo
 	$(PY) -m ddpg_ref evaluate runs/demo/checkpoint.pt --episodes 20 --gif runs/demo/swingup.gif
 
-test: $(READY)
+test: $(READY) check-exercises
 	$(PY) -m pytest -q
+
+exercises: $(READY)
+	$(PY) tools/make_exercises.py $(if $(FORCE),--force)
+
+check-exercises: $(READY)
+	$(PY) tools/make_exercises.py --check
+
+grade: $(READY)
+	$(PY) -m autograder --submission $(SUBMISSION) --json $(GRADE_JSON)
 
 lint: $(READY)
 	$(VENV)/bin/ruff check .

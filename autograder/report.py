@@ -1,0 +1,165 @@
+"""Grading results: per test, per exercise, as a terminal table, as HTML, and as Gradescope's results.json."""
+
+from __future__ import annotations
+
+import html
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from autograder.registry import TITLES
+
+STATUS_LABEL = {"passed": "PASS", "failed": "FAIL", "not_attempted": "TODO"}
+
+
+@dataclass
+class TestResult:
+    id: str  # "ex02.storage_preallocated"
+    exercise: str
+    name: str
+    points: float  # the test's worth
+    score: float  # points earned
+    status: str  # "passed", "failed" or "not_attempted"
+    message: str = ""  # why it failed: expected vs got, the likely mistake
+    hint: str = ""
+    output: str = ""  # what the student's code printed during the test
+    seconds: float = 0.0
+    visibility: str = "visible"
+
+    @property
+    def passed(self) -> bool:
+        return self.status == "passed"
+
+    def details(self) -> str:
+        """The text a student reads for this test: the message, the hint and the captured printing."""
+        parts = []
+        if self.status == "not_attempted":
+            parts.append(self.message or "not attempted yet")
+        elif self.status == "failed":
+            parts.append(self.message)
+            if self.hint:
+                parts.append(f"hint: {self.hint}")
+        if self.output.strip():
+            parts.append("your code printed:\n" + self.output.rstrip())
+        return "\n".join(parts)
+
+
+@dataclass
+class GradeReport:
+    submission: str
+    results: list[TestResult]
+    seconds: float = 0.0
+
+    @property
+    def score(self) -> float:
+        return sum(r.score for r in self.results)
+
+    @property
+    def max_score(self) -> float:
+        return sum(r.points for r in self.results)
+
+    def exercises(self) -> list[str]:
+        return list(dict.fromkeys(r.exercise for r in self.results))
+
+    def for_exercise(self, exercise: str) -> list[TestResult]:
+        return [r for r in self.results if r.exercise == exercise]
+
+    def result(self, test_id: str) -> TestResult:
+        return next(r for r in self.results if r.id == test_id)
+
+    def __repr__(self) -> str:
+        return f"<GradeReport {self.submission}: {_num(self.score)}/{_num(self.max_score)} points>"
+
+    # ---- text -----------------------------------------------------------------------------------------------------
+
+    def table(self, details: bool = True) -> str:
+        """Per exercise: one row per test (status, points, name) and, under a failure, what went wrong."""
+        lines = []
+        for ex in self.exercises():
+            rows = self.for_exercise(ex)
+            got, worth = sum(r.score for r in rows), sum(r.points for r in rows)
+            title = f"{ex}  {TITLES.get(ex, '')}"
+            lines.append(f"{title:<88}{_num(got):>6} / {_num(worth)}")
+            lines.append(f"  {'status':<6}  {'points':>7}  test")
+            for r in rows:
+                points = f"{_num(r.score)}/{_num(r.points)}"
+                lines.append(f"  {STATUS_LABEL[r.status]:<6}  {points:>7}  {r.name}")
+                if details and not r.passed:
+                    lines.extend(" " * 19 + line for line in r.details().splitlines())
+            lines.append("")
+        lines.append(f"Total: {_num(self.score)} / {_num(self.max_score)} points"
+                     f"  ({self.count('passed')} passed, {self.count('failed')} failed, "
+                     f"{self.count('not_attempted')} not attempted; {self.seconds:.1f} s)")
+        return "\n".join(lines)
+
+    def summary(self) -> str:
+        """One line per exercise (its score) and the total."""
+        lines = []
+        for ex in self.exercises():
+            rows = self.for_exercise(ex)
+            got, worth = sum(r.score for r in rows), sum(r.points for r in rows)
+            todo = sum(r.status == "not_attempted" for r in rows)
+            note = f"  ({todo} not attempted)" if todo else ""
+            lines.append(f"{ex}  {TITLES.get(ex, ''):<40}{_num(got):>6} / {_num(worth)}{note}")
+        lines.append(f"Total: {_num(self.score)} / {_num(self.max_score)} points")
+        return "\n".join(lines)
+
+    def count(self, status: str) -> int:
+        return sum(r.status == status for r in self.results)
+
+    # ---- HTML (notebooks) -----------------------------------------------------------------------------------------
+
+    def html(self) -> str:
+        colors = {"passed": "#1a7f37", "failed": "#cf222e", "not_attempted": "#9a6700"}
+        labels = {"passed": "passed", "failed": "failed", "not_attempted": "not attempted yet"}
+        out = []
+        for ex in self.exercises():
+            rows = self.for_exercise(ex)
+            got, worth = sum(r.score for r in rows), sum(r.points for r in rows)
+            out.append(f"<h4>{html.escape(ex)} {html.escape(TITLES.get(ex, ''))}: {_num(got)} / {_num(worth)} "
+                       "points</h4>")
+            out.append('<table><tr><th style="text-align:left">test</th><th>points</th><th>status</th>'
+                       '<th style="text-align:left">details</th></tr>')
+            for r in rows:
+                detail = "" if r.passed else html.escape(r.details())
+                out.append(
+                    f'<tr><td style="text-align:left">{html.escape(r.name)}</td>'
+                    f"<td>{_num(r.score)}/{_num(r.points)}</td>"
+                    f'<td style="color:{colors[r.status]};font-weight:bold">{labels[r.status]}</td>'
+                    f'<td style="text-align:left"><pre style="white-space:pre-wrap;margin:0">{detail}</pre></td></tr>')
+            out.append("</table>")
+        return "\n".join(out)
+
+    # ---- Gradescope -----------------------------------------------------------------------------------------------
+
+    def to_gradescope(self) -> dict:
+        """results.json in Gradescope's format: score, output, visibility, stdout_visibility and tests[]."""
+        return {
+            "score": self.score,
+            "execution_time": round(self.seconds, 2),
+            "output": f"{_num(self.score)} / {_num(self.max_score)} points",
+            "visibility": "visible",
+            "stdout_visibility": "hidden",
+            "extra_data": {"max_score": self.max_score, "submission": self.submission},
+            "tests": [
+                {
+                    "name": f"{r.exercise}: {r.name}",
+                    "score": r.score,
+                    "max_score": r.points,
+                    "status": "passed" if r.passed else "failed",
+                    "output": r.details(),
+                    "visibility": r.visibility,
+                }
+                for r in self.results
+            ],
+        }
+
+    def write_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_gradescope(), indent=2) + "\n")
+        return path
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"

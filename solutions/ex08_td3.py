@@ -1,0 +1,135 @@
+"""Exercise 8: TD3, three changes to DDPG against its overestimation of Q (Fujimoto et al., 2018).
+
+    1. clipped double Q:          two critics; the target uses the smaller of the two target critics
+                                  y = r + gamma * (1 - terminated) * min(Q1'(s', a'), Q2'(s', a'))
+    2. target policy smoothing:   a' = clip(mu'(s') + scale * clip(eps, -c, c), low, high),  eps ~ N(0, sigma^2)
+                                  (sigma = 0.2 and c = 0.5 in normalised units; scale = (high - low) / 2)
+    3. delayed updates:           both critics learn at every update; the actor and the three targets only every
+                                  policy_delay (= 2) updates
+
+The config fields are the reference's: gamma, tau, target_policy_noise (sigma), target_noise_clip (c), policy_delay.
+Shapes: obs (B, obs_dim), actions (B, act_dim), rewards, terminated and Q-values (B,).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from ddpg_ref.config import DDPGConfig
+
+from . import ex03_networks, ex04_target_networks, ex06_losses
+
+
+@dataclass
+class TD3Agent:
+    """Everything that learns in TD3."""
+
+    actor: nn.Module
+    critic_1: nn.Module
+    critic_2: nn.Module
+    actor_target: nn.Module
+    critic_target_1: nn.Module
+    critic_target_2: nn.Module
+    actor_optimizer: torch.optim.Optimizer  # Adam over the actor's parameters
+    critic_optimizer: torch.optim.Optimizer  # ONE Adam over the parameters of both critics
+    action_low: torch.Tensor  # (act_dim,) float32
+    action_high: torch.Tensor  # (act_dim,) float32
+    updates: int = 0  # critic updates done so far
+
+
+def make_td3_agent(obs_dim: int, act_dim: int, action_low, action_high, config: DDPGConfig,
+                   seed: int | None = None) -> TD3Agent:
+    """Build the actor, two critics, their three targets and the two optimisers (as in ex07, with a second critic).
+
+    With a seed, call torch.manual_seed(seed) first. Build the networks in the order actor, critic_1, critic_2.
+    """
+    low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
+    high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
+    # Hint: torch.optim.Adam([*critic_1.parameters(), *critic_2.parameters()], lr=...) holds both critics.
+    # BEGIN SOLUTION: seed, build the three networks and their targets, and the two optimisers
+    if seed is not None:
+        torch.manual_seed(seed)
+    actor = ex03_networks.Actor(obs_dim, act_dim, low, high, config.hidden)
+    critic_1 = ex03_networks.Critic(obs_dim, act_dim, config.hidden)
+    critic_2 = ex03_networks.Critic(obs_dim, act_dim, config.hidden)
+    return TD3Agent(
+        actor=actor,
+        critic_1=critic_1,
+        critic_2=critic_2,
+        actor_target=ex04_target_networks.make_target(actor),
+        critic_target_1=ex04_target_networks.make_target(critic_1),
+        critic_target_2=ex04_target_networks.make_target(critic_2),
+        actor_optimizer=torch.optim.Adam(actor.parameters(), lr=config.actor_lr),
+        critic_optimizer=torch.optim.Adam([*critic_1.parameters(), *critic_2.parameters()], lr=config.critic_lr,
+                                          weight_decay=config.critic_weight_decay),
+        action_low=low,
+        action_high=high,
+    )
+    # END SOLUTION
+
+
+def target_policy_smoothing(actor_target: nn.Module, next_obs: torch.Tensor, noise_std: float, noise_clip: float,
+                            action_low: torch.Tensor, action_high: torch.Tensor) -> torch.Tensor:
+    """a' = clip(mu'(s') + scale * clip(eps, -noise_clip, noise_clip), low, high), eps ~ N(0, noise_std^2).
+
+    next_obs (B, obs_dim) -> a' (B, act_dim). noise_std and noise_clip are in normalised units; scale =
+    (high - low) / 2 converts them to the env's. action_low, action_high: float32 tensors (act_dim,).
+    """
+    # Hint: draw eps with torch.randn_like(actions) * noise_std (then your draws match the reference's for the
+    # same torch seed); tensor.clamp(min, max) clips, and accepts tensors as bounds.
+    # BEGIN SOLUTION: target action, clipped Gaussian noise scaled to the action range, clip to the bounds
+    actions = actor_target(next_obs)
+    eps = (torch.randn_like(actions) * noise_std).clamp(-noise_clip, noise_clip)
+    scale = (action_high - action_low) / 2
+    return (actions + eps * scale).clamp(action_low, action_high)
+    # END SOLUTION
+
+
+def clipped_double_q(critic_target_1: nn.Module, critic_target_2: nn.Module, next_obs: torch.Tensor,
+                     next_actions: torch.Tensor) -> torch.Tensor:
+    """min(Q1'(s', a'), Q2'(s', a')), elementwise: (B,)."""
+    # BEGIN SOLUTION: evaluate both target critics and take the elementwise minimum
+    return torch.min(critic_target_1(next_obs, next_actions), critic_target_2(next_obs, next_actions))
+    # END SOLUTION
+
+
+def td3_update(agent: TD3Agent, batch, config: DDPGConfig) -> dict[str, float]:
+    """One TD3 update. Returns {"critic_loss": float, "actor_loss": float (NaN when the actor did not move)}.
+
+    1. under torch.no_grad(): a' by target policy smoothing, next_q by clipped double Q, y = td_target (ex06);
+    2. one critic step on critic_loss(Q1(s, a), y) + critic_loss(Q2(s, a), y); then agent.updates += 1;
+    3. if agent.updates % config.policy_delay == 0: one actor step on actor_loss(Q1(s, mu(s))), then soft-update
+       the actor target and both critic targets with config.tau.
+    """
+    # BEGIN SOLUTION: smoothed target with clipped double Q, both critics' step, delayed actor and target updates
+    obs, actions, rewards, next_obs, terminated = batch
+    with torch.no_grad():
+        next_actions = target_policy_smoothing(agent.actor_target, next_obs, config.target_policy_noise,
+                                               config.target_noise_clip, agent.action_low, agent.action_high)
+        next_q = clipped_double_q(agent.critic_target_1, agent.critic_target_2, next_obs, next_actions)
+        y = ex06_losses.td_target(rewards, terminated, next_q, config.gamma)
+
+    loss_q = ex06_losses.critic_loss(agent.critic_1(obs, actions), y) + ex06_losses.critic_loss(
+        agent.critic_2(obs, actions), y)
+    agent.critic_optimizer.zero_grad()
+    loss_q.backward()
+    agent.critic_optimizer.step()
+    agent.updates += 1
+
+    loss_pi = math.nan
+    if agent.updates % config.policy_delay == 0:
+        actor_loss = ex06_losses.actor_loss(agent.critic_1(obs, agent.actor(obs)))
+        agent.actor_optimizer.zero_grad()
+        actor_loss.backward()
+        agent.actor_optimizer.step()
+        loss_pi = actor_loss.item()
+        ex04_target_networks.soft_update(agent.actor_target, agent.actor, config.tau)
+        ex04_target_networks.soft_update(agent.critic_target_1, agent.critic_1, config.tau)
+        ex04_target_networks.soft_update(agent.critic_target_2, agent.critic_2, config.tau)
+    return {"critic_loss": loss_q.item(), "actor_loss": loss_pi}
+    # END SOLUTION

@@ -1,0 +1,232 @@
+"""Proof that the autograder grades: full marks for solutions/, zero for fresh exercises, and every mutant (one classic
+bug each) loses the points of the test meant to catch it, with a message that names the mistake. Plus the grader's
+own promises: time limits, crashes, import errors and printing stay inside one test or one exercise, and results.json
+has Gradescope's shape."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from autograder import grade, grade_many, runner
+from autograder.registry import EXERCISES, load_tests
+from tests.mutants import MUTANTS
+
+ROOT = Path(__file__).resolve().parent.parent
+SOLUTIONS = ROOT / "solutions"
+
+
+@pytest.fixture(scope="session")
+def solutions_report():
+    started = time.perf_counter()
+    report = grade(SOLUTIONS)
+    return report, time.perf_counter() - started
+
+
+@pytest.fixture(scope="session")
+def fresh_exercises(tmp_path_factory) -> Path:
+    """exercises/ generated now from solutions/ (not the committed copy, which test_exercises_sync checks)."""
+    out = tmp_path_factory.mktemp("fresh") / "exercises"
+    subprocess.run([sys.executable, str(ROOT / "tools" / "make_exercises.py"), "--solutions", str(SOLUTIONS),
+                    "--exercises", str(out)], check=True, capture_output=True)
+    return out
+
+
+@pytest.fixture(scope="session")
+def mutant_reports(tmp_path_factory, fresh_exercises):
+    """Every mutant graded on its own exercise, plus the fresh exercises, in two grading processes side by side."""
+    base = tmp_path_factory.mktemp("mutants")
+    folders = {m.name: m.apply(SOLUTIONS, base / f"m{i:02d}") for i, m in enumerate(MUTANTS)}
+    only = {m.name: [m.exercise] for m in MUTANTS}
+    started = time.perf_counter()
+    reports = grade_many({**folders, "fresh exercises": fresh_exercises}, workers=2, per_submission_exercises=only)
+    return reports, time.perf_counter() - started
+
+
+def test_solutions_score_full_marks(solutions_report, terminal_summary):
+    report, seconds = solutions_report
+    failed = [f"{r.id}: {r.status}: {r.message}" for r in report.results if not r.passed]
+    assert not failed, "the solutions must pass every graded test:\n" + "\n".join(failed)
+    assert report.score == report.max_score == sum(t.points for t in load_tests().values())
+    assert {r.exercise for r in report.results} == set(EXERCISES)
+    terminal_summary("autograder: solutions/",
+                     f"{report.score:g} / {report.max_score:g} points, {len(report.results)} tests, graded in "
+                     f"{seconds:.1f} s wall time")
+    assert seconds < 60, f"grading the full solutions took {seconds:.1f} s; the course promises under 60 s"
+
+
+def test_fresh_exercises_score_zero_all_not_attempted(mutant_reports):
+    report = mutant_reports[0]["fresh exercises"]
+    assert len(report.results) == len(load_tests())
+    wrong = [f"{r.id}: {r.status}: {r.message}" for r in report.results if r.status != "not_attempted"]
+    assert not wrong, "every graded test of the blank exercises must report 'not attempted':\n" + "\n".join(wrong)
+    assert report.score == 0
+    for r in report.results:
+        assert r.message.startswith("not attempted yet (Exercise "), r.message
+        assert "Traceback" not in r.details()
+
+
+def test_every_mutant_is_caught(mutant_reports, terminal_summary):
+    reports, seconds = mutant_reports
+    rows, problems = [], []
+    for mutant in MUTANTS:
+        report = reports[mutant.name]
+        caught = report.result(mutant.catches)
+        lost = report.max_score - report.score
+        also = [r.id.split(".", 1)[1] for r in report.results if not r.passed and r.id != mutant.catches]
+        rows.append((mutant.name, mutant.catches, f"{caught.points - caught.score:g}/{caught.points:g}", f"{lost:g}",
+                     ", ".join(also) or "-"))
+        if caught.passed:
+            problems.append(f"{mutant.name}: {mutant.catches} passed; it must catch this bug")
+        elif caught.status != "failed":
+            problems.append(f"{mutant.name}: {mutant.catches} is {caught.status}, expected failed")
+        elif not re.search(mutant.message, caught.message, re.DOTALL):
+            problems.append(f"{mutant.name}: {mutant.catches} failed, but its message does not match "
+                            f"{mutant.message!r}:\n    {caught.message}")
+    widths = [max(len(str(r[i])) for r in [*rows, _HEADER]) for i in range(len(_HEADER))]
+    lines = ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in [_HEADER, *rows]]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    lines.append(f"{len(MUTANTS)} mutants graded (each on its own exercise) in {seconds:.1f} s, with the blank "
+                 "exercises, in 2 processes")
+    table = "\n".join(lines)
+    print(table)
+    terminal_summary("autograder: mutation table (mutant -> the test that caught it)", table)
+    assert not problems, "\n".join(problems)
+
+
+_HEADER = ("mutant", "caught by", "its points lost", "exercise points lost", "other tests failing")
+
+
+def test_mutants_match_the_solutions():
+    for mutant in MUTANTS:
+        text = (SOLUTIONS / mutant.file).read_text()
+        assert text.count(mutant.original) == 1, f"mutant {mutant.name!r}: snippet not found exactly once"
+        assert mutant.catches in load_tests(), f"mutant {mutant.name!r}: no graded test {mutant.catches}"
+        assert mutant.catches.startswith(mutant.exercise + ".")
+
+
+# ---- the grader's own promises --------------------------------------------------------------------------------------
+
+_HANG = "    while True:\n        pass\n"
+_HANG_BLOCKING_ALARM = ("    import signal\n    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})\n"
+                        "    while True:\n        pass\n")
+
+
+def _sabotage(path: Path, original: str, replacement: str) -> None:
+    text = path.read_text()
+    assert text.count(original) == 1, original
+    path.write_text(text.replace(original, replacement))
+
+
+@pytest.fixture(scope="module")
+def robustness_report(tmp_path_factory, monkeypatch_module):
+    """A submission whose code hangs, hangs with the alarm blocked, kills its process, fails to import, and prints."""
+    import shutil
+
+    sub = tmp_path_factory.mktemp("robust") / "submission"
+    shutil.copytree(SOLUTIONS, sub, ignore=shutil.ignore_patterns("__pycache__"))
+    _sabotage(sub / "ex04_target_networks.py", "def make_target(net: nn.Module) -> nn.Module:\n",
+              "def make_target(net: nn.Module) -> nn.Module:\n" + _HANG)
+    scale_line = "    scale = (np.asarray(action_high)"
+    _sabotage(sub / "ex05_noise.py", scale_line, _HANG_BLOCKING_ALARM + scale_line)
+    _sabotage(sub / "ex06_losses.py", "    return -q_of_policy.mean()", "    import os\n    os._exit(3)")
+    _sabotage(sub / "ex03_networks.py", "import torch\n", "import torch\n\nraise RuntimeError('broken on purpose')\n")
+    _sabotage(sub / "ex02_replay_buffer.py", "        i = self.index\n",
+              "        print('hello from add')\n        i = self.index\n")
+    monkeypatch_module.setattr(runner, "GRACE", 2.0)
+    started = time.perf_counter()
+    report = grade(sub, ["ex02", "ex03", "ex04", "ex05", "ex06"], timeout=2.0)
+    return report, time.perf_counter() - started
+
+
+@pytest.fixture(scope="module")
+def monkeypatch_module():
+    with pytest.MonkeyPatch.context() as mp:
+        yield mp
+
+
+def test_a_hanging_function_fails_only_its_test(robustness_report):
+    report, _ = robustness_report
+    r = report.result("ex04.make_target")
+    assert r.status == "failed" and "time limit" in r.message and "within 2 s" in r.message, r.message
+    assert "ex04_target_networks.py, line" in r.message, "the message should point at the student's loop"
+    assert all(x.passed for x in report.for_exercise("ex04") if x.id != "ex04.make_target")
+
+
+def test_a_hang_that_blocks_the_alarm_is_stopped_by_the_watchdog(robustness_report):
+    report, seconds = robustness_report
+    r = report.result("ex05.explore")
+    assert r.status == "failed" and "stopped from outside" in r.message, r.message
+    assert all(x.passed for x in report.for_exercise("ex05") if x.id != "ex05.explore")
+    assert seconds < 60
+
+
+def test_a_process_crash_fails_only_that_test(robustness_report):
+    report, _ = robustness_report
+    r = report.result("ex06.actor_loss")
+    assert r.status == "failed" and "died" in r.message and "exit code 3" in r.message, r.message
+    assert all(x.passed for x in report.for_exercise("ex06") if x.id != "ex06.actor_loss")
+
+
+def test_an_import_error_fails_only_its_exercise(robustness_report):
+    report, _ = robustness_report
+    for r in report.for_exercise("ex03"):
+        assert r.status == "failed", r
+        assert "could not import ex03_networks.py: RuntimeError: broken on purpose" in r.message, r.message
+        assert "ex03_networks.py, line" in r.message
+    assert all(r.passed for r in report.for_exercise("ex02"))
+
+
+def test_student_printing_is_captured_per_test(robustness_report, capsys):
+    report, _ = robustness_report
+    r = report.result("ex02.len")
+    assert r.passed and "hello from add" in r.output
+    assert "hello from add" in r.details()
+    assert "hello from add" not in capsys.readouterr().out
+
+
+def test_results_json_has_gradescope_shape(robustness_report, tmp_path):
+    report, _ = robustness_report
+    path = report.write_json(tmp_path / "results.json")
+    data = json.loads(path.read_text())
+    assert {"score", "output", "visibility", "stdout_visibility", "tests"} <= set(data)
+    assert data["score"] == report.score
+    assert len(data["tests"]) == len(report.results)
+    for test in data["tests"]:
+        assert set(test) == {"name", "score", "max_score", "status", "output", "visibility"}
+        assert test["status"] in ("passed", "failed")
+        assert test["visibility"] in ("visible", "hidden", "after_due_date", "after_published")
+        assert 0 <= test["score"] <= test["max_score"]
+    assert any("time limit" in t["output"] for t in data["tests"])
+
+
+def test_cli_exit_codes_and_output(tmp_path):
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "autograder", *args], capture_output=True, text=True, cwd=ROOT,
+                              timeout=120)
+
+    bad = run("--submission", str(tmp_path / "missing"))
+    assert bad.returncode == 2 and "does not exist" in bad.stderr
+    unknown = run("--exercise", "ex42")
+    assert unknown.returncode == 2 and "valid exercises: ex01" in unknown.stderr
+    out = tmp_path / "results.json"
+    ok = run("--submission", str(SOLUTIONS), "--exercise", "ex06", "--json", str(out))
+    assert ok.returncode == 0, ok.stderr
+    assert "ex06  TD target and losses" in ok.stdout and "Total: 11 / 11 points" in ok.stdout
+    assert json.loads(out.read_text())["score"] == 11
+
+
+def test_check_helper_grades_one_exercise(capsys):
+    from autograder import check
+
+    report = check("ex06", submission=SOLUTIONS)
+    assert report.score == report.max_score > 0 and report.exercises() == ["ex06"]
+    assert "ex06  TD target and losses" in capsys.readouterr().out
+    blank = check("ex04", show=False)  # the committed exercises/ (blank unless a student has worked there)
+    assert blank.exercises() == ["ex04"]
