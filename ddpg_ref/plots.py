@@ -23,6 +23,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ddpg_ref.metrics import METRIC_FIELDS
+
 if TYPE_CHECKING:
     import torch
 
@@ -30,17 +32,7 @@ PathLike = str | os.PathLike[str]
 Metrics = Mapping[str, np.ndarray]
 
 #: The columns of metrics.csv, in order, exactly as training writes them.
-METRICS_COLUMNS: tuple[str, ...] = (
-    "step",
-    "episode",
-    "episode_return",
-    "eval_mean",
-    "eval_std",
-    "critic_loss",
-    "actor_loss",
-    "mean_q",
-    "time_s",
-)
+METRICS_COLUMNS: tuple[str, ...] = METRIC_FIELDS
 
 _FIGSIZE = (8.0, 5.0)
 _DPI = 100
