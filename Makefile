@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 READY := $(VENV)/.ready
 
-.PHONY: demo test lint lab bench clean help exercises check-exercises grade
+.PHONY: demo test lint lab bench clean help exercises check-exercises grade notebooks
 
 SUBMISSION ?= exercises
 GRADE_JSON ?= results.json
@@ -14,6 +14,7 @@ help:
 	@echo "make test   - set up, then run the whole test suite"
 	@echo "make grade  - grade your exercises (make grade SUBMISSION=path grades another folder)"
 	@echo "make exercises / make check-exercises - regenerate exercises/ from solutions/ / check they agree"
+	@echo "make notebooks - run every notebook against the solutions into build/notebooks/ (.ipynb and HTML)"
 	@echo "make lint   - ruff"
 	@echo "make lab    - open JupyterLab on the notebooks"
 	@echo "make bench  - run the benchmarks (tables in benchmarks/results/)"
@@ -42,6 +43,10 @@ grade: $(READY)
 
 lint: $(READY)
 	$(VENV)/bin/ruff check .
+
+notebooks: $(READY)
+	$(PY) tools/build_notebooks.py --check
+	$(PY) tools/run_notebooks.py --against solutions --out build/notebooks --html --jobs 2
 
 lab: $(READY)
 	$(VENV)/bin/jupyter lab notebooks/

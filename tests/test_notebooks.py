@@ -1,0 +1,158 @@
+"""The course notebooks: built from their sources, committed clean, in the course's shape, and runnable.
+
+The run tests execute every notebook on the CI budget (tools/run_notebooks.py --budget ci), two at a time:
+- against the solutions, every cell must succeed and every check("exNN") cell must report full marks;
+- against blank exercises (generated afresh from solutions/), the only errors allowed are NotImplementedError from
+  exercise code, and the welcome notebook must have none at all.
+One session fixture runs all the notebooks the selected tests need, once per kind of run.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+runner = _load("run_notebooks")
+builder = _load("build_notebooks")
+
+pytestmark = pytest.mark.notebooks
+NOTEBOOKS = runner.notebook_names()
+LESSONS = [n for n in NOTEBOOKS if n not in runner.NO_EXERCISE_CODE]  # 01 ... 09, one exercise each
+SECTIONS = ("Learning goals", "Theory", "Build it", "Check it", "See it", "Summary", "Going further")
+
+
+def read(name: str) -> nbformat.NotebookNode:
+    return nbformat.read(ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
+
+
+def code_cells(nb: nbformat.NotebookNode) -> list[nbformat.NotebookNode]:
+    return [c for c in nb.cells if c.cell_type == "code"]
+
+
+def assigned_names(source: str) -> set[str]:
+    return {t.id for node in ast.parse(source).body if isinstance(node, ast.Assign)
+            for t in node.targets if isinstance(t, ast.Name)}
+
+
+# ---- the notebooks as committed ---------------------------------------------------------------------------------
+
+
+def test_there_is_a_notebook_per_exercise():
+    assert NOTEBOOKS[0] == "00_welcome"
+    exercises = sorted(p.stem for p in (ROOT / "solutions").glob("ex[0-9][0-9]_*.py"))
+    assert [n.split("_", 1)[0] for n in LESSONS] == [e[2:4] for e in exercises]
+
+
+def test_notebooks_are_built_from_their_sources():
+    assert builder.main(["--check"]) == 0, "run python tools/build_notebooks.py"
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_committed_without_outputs_or_execution_counts(name):
+    for i, cell in enumerate(code_cells(read(name))):
+        assert cell.outputs == [] and cell.execution_count is None, f"{name}: code cell {i} has outputs"
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_first_code_cell_loads_autoreload_and_the_repository(name):
+    first = code_cells(read(name))[0].source
+    assert first.startswith("%load_ext autoreload\n%autoreload 2\n"), first[:80]
+    assert "sys.path.insert(0, str(pathlib.Path.cwd().parent))" in first
+    if name in LESSONS:
+        number = name[:2]
+        assert re.search(rf"^from exercises import ex{number}_\w+ as ex$", first, re.M), "imports its exercise as ex"
+        assert "from autograder import check" in first
+
+
+@pytest.mark.parametrize("name", LESSONS)
+def test_lessons_have_the_course_sections_and_a_check_cell(name):
+    nb = read(name)
+    headings = [line.lstrip("#").strip() for c in nb.cells if c.cell_type == "markdown"
+                for line in c.source.splitlines() if line.startswith("## ")]
+    for section in SECTIONS:
+        assert any(h.startswith(section) for h in headings), f"{name} has no '## {section}' section"
+    checks = [c.source.strip() for c in code_cells(nb) if c.source.strip().startswith("check(")]
+    assert checks == [f'check("ex{name[:2]}")'], checks
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_parameters_cell_and_ci_overrides(name):
+    nb = read(name)
+    tagged = [c for c in code_cells(nb) if "parameters" in c.metadata.get("tags", [])]
+    assert len(tagged) == 1, f"{name}: exactly one cell tagged 'parameters'"
+    overrides = nb.metadata.get(runner.METADATA_KEY, {}).get("ci_parameters")
+    assert overrides, f"{name}: no CI budget (a ```python ci block in its source)"
+    unknown = assigned_names(overrides) - assigned_names(tagged[0].source)
+    assert not unknown, f"{name}: the CI budget sets {unknown}, which the parameters cell does not define"
+
+
+def test_ci_overrides_are_injected_right_after_the_parameters_cell():
+    nb = read("07_ddpg")
+    index = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
+    assert runner.inject_ci_parameters(nb)
+    injected = nb.cells[index + 1]
+    assert injected.metadata["tags"] == ["injected-parameters"]
+    assert "TRAIN_STEPS" in assigned_names(injected.source)
+
+
+# ---- running them -------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="session")
+def outcomes(request, tmp_path_factory):
+    """outcomes(against, name): how that notebook ran; each kind of run executes all the notebooks it is asked for."""
+    done: dict[str, dict] = {}
+
+    def wanted(test_name: str) -> list[str]:
+        names = {item.callspec.params["name"] for item in request.session.items
+                 if getattr(item, "originalname", None) == test_name and hasattr(item, "callspec")}
+        return [n for n in NOTEBOOKS if n in names]
+
+    def get(against: str, name: str, test_name: str):
+        if against not in done:
+            out = tmp_path_factory.mktemp(f"notebooks-{against}")
+            ran = runner.run(wanted(test_name) or [name], against=against, budget="ci", out=out, jobs=2,
+                             timeout=300, echo=lambda line: print(line, file=sys.stderr))
+            done[against] = {o.name: o for o in ran}
+        return done[against][name]
+
+    return get
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_runs_against_the_solutions(outcomes, name):
+    outcome = outcomes("solutions", name, "test_runs_against_the_solutions")
+    assert outcome.ok, f"{name}: {outcome.failure}"
+    if name in LESSONS:
+        assert outcome.scores, f"{name}: its check cell reported no score"
+        for score in outcome.scores:
+            assert score["max_score"] > 0 and score["score"] == score["max_score"], score
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_blank_exercises_raise_only_not_implemented(outcomes, name):
+    outcome = outcomes("blank", name, "test_blank_exercises_raise_only_not_implemented")
+    assert outcome.ok, f"{name}: {outcome.failure}"
+    if name in LESSONS:  # the notebook really uses the student's code ...
+        assert any(e.ename == runner.ALLOWED_ERROR for e in outcome.errors), f"{name} never calls exercise code"
+        for score in outcome.scores:  # ... and the check cell grades it as not done yet
+            assert score["score"] == 0, score
+    else:
+        assert outcome.errors == []

@@ -1,0 +1,148 @@
+"""Build notebooks/NN_topic.ipynb from their sources notebooks/src/NN_topic.md (the one place to edit a notebook).
+
+A source is Markdown. Its fenced code blocks become cells:
+
+    ```python               a code cell
+    ```python parameters    a code cell tagged "parameters" (the defaults of the training budget)
+    ```python ci            not a cell: the overrides that CI runs with (`tools/run_notebooks.py --budget ci`
+                            injects them as a cell right after the parameters cell); kept in the notebook's metadata
+
+Everything else is Markdown; a line holding only `+++` starts a new Markdown cell. Fences of any other language
+(```text for pseudocode, say) stay inside the Markdown. The notebooks are written without outputs or execution
+counts and with stable cell ids, so building twice gives the same bytes.
+
+    python tools/build_notebooks.py           write every notebook (or only those named: 03 07_ddpg ...)
+    python tools/build_notebooks.py --check   exit 1, naming them, if a notebook differs from its source
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+import nbformat
+
+ROOT = Path(__file__).resolve().parent.parent
+SRC = ROOT / "notebooks" / "src"
+OUT = ROOT / "notebooks"
+FENCE = re.compile(r"^(?P<ticks>`{3,})(?P<info>.*)$")
+CELL_INFOS = {"python": None, "python parameters": "parameters", "python ci": "ci"}
+METADATA_KEY = "ddpg_course"  # notebook metadata of ours: {"ci_parameters": "<code>"}
+KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
+
+
+class SourceError(ValueError):
+    """A notebook source that cannot be turned into a notebook (the message names the file and line)."""
+
+
+def parse(text: str, path: str = "<string>") -> nbformat.NotebookNode:
+    """The notebook a source describes."""
+    cells: list[nbformat.NotebookNode] = []
+    ci_source: str | None = None
+    markdown: list[str] = []
+
+    def flush_markdown() -> None:
+        body = "\n".join(markdown).strip("\n")
+        if body.strip():
+            cells.append(nbformat.v4.new_markdown_cell(body))
+        markdown.clear()
+
+    lines = text.splitlines()
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        fence = FENCE.match(line)
+        if line.strip() == "+++":
+            flush_markdown()
+            i += 1
+            continue
+        if not fence:
+            markdown.append(line)
+            i += 1
+            continue
+        # A fenced block: find where it closes (the same number of backticks, nothing after them).
+        ticks, info, start = fence.group("ticks"), " ".join(fence.group("info").split()), i
+        i += 1
+        body: list[str] = []
+        while i < len(lines) and lines[i].rstrip() != ticks:
+            body.append(lines[i])
+            i += 1
+        if i == len(lines):
+            raise SourceError(f"{path}:{start + 1}: the fence {ticks}{info} is never closed")
+        i += 1  # the closing fence
+        if info not in CELL_INFOS:
+            markdown.extend([line, *body, ticks])  # an ordinary fenced block of the Markdown (pseudocode, output)
+            continue
+        flush_markdown()
+        source = "\n".join(body).strip("\n")
+        if CELL_INFOS[info] == "ci":
+            if ci_source is not None:
+                raise SourceError(f"{path}:{start + 1}: a second ```python ci block (only one is allowed)")
+            ci_source = source
+            continue
+        cell = nbformat.v4.new_code_cell(source)
+        if CELL_INFOS[info] == "parameters":
+            cell.metadata["tags"] = ["parameters"]
+        cells.append(cell)
+    flush_markdown()
+
+    tagged = [c for c in cells if "parameters" in c.metadata.get("tags", [])]
+    if len(tagged) > 1:
+        raise SourceError(f"{path}: {len(tagged)} parameters cells; a notebook has at most one")
+    if ci_source is not None and not tagged:
+        raise SourceError(f"{path}: a ```python ci block without a ```python parameters cell to override")
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata = {"kernelspec": KERNELSPEC, "language_info": {"name": "python"}}
+    if ci_source is not None:
+        nb.metadata[METADATA_KEY] = {"ci_parameters": ci_source}
+    for n, cell in enumerate(cells):
+        cell.id = f"cell-{n:02d}"  # stable ids: rebuilding changes nothing
+    nb.cells = cells
+    nbformat.validate(nb)
+    return nb
+
+
+def render(nb: nbformat.NotebookNode) -> str:
+    return nbformat.writes(nb) + "\n"
+
+
+def sources(names: list[str]) -> list[Path]:
+    found = sorted(SRC.glob("*.md"))
+    if not names:
+        return found
+    chosen = [p for p in found if any(p.stem == n or p.stem.startswith(n.removesuffix(".ipynb")) for n in names)]
+    missing = [n for n in names if not any(p.stem == n or p.stem.startswith(n.removesuffix(".ipynb")) for p in found)]
+    if missing:
+        raise SystemExit(f"no notebook source matches {', '.join(missing)} in {SRC}")
+    return chosen
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("names", nargs="*", help="notebooks to build, by name or number prefix (default: all)")
+    parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if a notebook is out of date")
+    args = parser.parse_args(argv)
+
+    stale = []
+    for src in sources(args.names):
+        target = OUT / f"{src.stem}.ipynb"
+        text = render(parse(src.read_text(encoding="utf-8"), str(src.relative_to(ROOT))))
+        current = target.read_text(encoding="utf-8") if target.exists() else None
+        if current == text:
+            continue
+        if args.check:
+            stale.append(str(target.relative_to(ROOT)))
+        else:
+            target.write_text(text, encoding="utf-8")
+            print(f"wrote {target.relative_to(ROOT)}")
+    if stale:
+        print("out of date with notebooks/src/ (run python tools/build_notebooks.py): " + ", ".join(stale))
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
