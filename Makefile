@@ -5,9 +5,13 @@ PY := $(VENV)/bin/python
 READY := $(VENV)/.ready
 
 .PHONY: demo test lint lab bench clean help exercises check-exercises grade notebooks
+.PHONY: release fixtures check-fixtures grade-all gradescope
 
 SUBMISSION ?= exercises
 GRADE_JSON ?= results.json
+SUBMISSIONS ?= submissions
+GRADES ?= build/grades
+WORKERS ?=
 
 help:
 	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about a minute)"
@@ -15,6 +19,10 @@ help:
 	@echo "make grade  - grade your exercises (make grade SUBMISSION=path grades another folder)"
 	@echo "make exercises / make check-exercises - regenerate exercises/ from solutions/ / check they agree"
 	@echo "make notebooks - run every notebook against the solutions into build/notebooks/ (.ipynb and HTML)"
+	@echo "make release - build the student bundle dist/student/ and dist/student.zip"
+	@echo "make grade-all SUBMISSIONS=dir - grade a class into build/grades/"
+	@echo "make gradescope - build dist/gradescope_autograder.zip"
+	@echo "make fixtures / check-fixtures - regenerate / check the public tests' reference values"
 	@echo "make lint   - ruff"
 	@echo "make lab    - open JupyterLab on the notebooks"
 	@echo "make bench  - run the benchmarks (tables in benchmarks/results/)"
@@ -29,7 +37,7 @@ demo: $(READY)
 	$(PY) -m ddpg_ref train --env Pendulum-v1 --steps 10000 --seed 0 --out runs/demo
 	$(PY) -m ddpg_ref evaluate runs/demo/checkpoint.pt --episodes 20 --gif runs/demo/swingup.gif
 
-test: $(READY) check-exercises
+test: $(READY) check-exercises check-fixtures
 	$(PY) -m pytest -q
 
 exercises: $(READY)
@@ -43,6 +51,21 @@ grade: $(READY)
 
 lint: $(READY)
 	$(VENV)/bin/ruff check .
+
+fixtures: $(READY)
+	$(PY) -m autograder.references write
+
+check-fixtures: $(READY)
+	$(PY) -m autograder.references check
+
+release: $(READY) check-exercises check-fixtures
+	$(PY) tools/release.py
+
+grade-all: $(READY)
+	$(PY) tools/grade_all.py $(SUBMISSIONS) --out $(GRADES) $(if $(WORKERS),--workers $(WORKERS))
+
+gradescope: $(READY) check-fixtures
+	$(PY) tools/gradescope.py
 
 notebooks: $(READY)
 	$(PY) tools/build_notebooks.py --check

@@ -7,8 +7,22 @@
 In a notebook:  from autograder import check;  check("ex02")
 """
 
-from autograder.notebook import check
-from autograder.report import GradeReport, TestResult
-from autograder.runner import GraderError, grade, grade_many
+_EXPORTS = {
+    "check": "autograder.notebook",
+    "GradeReport": "autograder.report",
+    "TestResult": "autograder.report",
+    "Flag": "autograder.report",
+    "GraderError": "autograder.runner",
+    "Limits": "autograder.runner",
+    "grade": "autograder.runner",
+    "grade_many": "autograder.runner",
+}
+__all__ = sorted(_EXPORTS)
 
-__all__ = ["GradeReport", "GraderError", "TestResult", "check", "grade", "grade_many"]
+
+def __getattr__(name):  # imported on first use, so that `python -m autograder.<module>` starts clean
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'autograder' has no attribute {name!r}")

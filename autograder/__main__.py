@@ -1,6 +1,8 @@
 """python -m autograder [--submission DIR] [--exercise ex02 ...] [--json PATH] [--quiet] [--workers N] [--timeout S]
+                       [--memory-mb MB] [--budget S] [--reference auto|live|fixtures] [--public-only]
 
-Exit status 0 whatever the score (this is a grader); 2 when it cannot grade (no such folder, unknown exercise).
+Exit status 0 whatever the score (this is a grader); 2 when it cannot grade (no such folder, unknown exercise,
+missing fixtures).
 """
 
 from __future__ import annotations
@@ -9,7 +11,8 @@ import argparse
 import sys
 
 from autograder.notebook import DEFAULT_SUBMISSION
-from autograder.runner import GraderError, grade
+from autograder.references import MODES
+from autograder.runner import DEFAULT_MEMORY_MB, GraderError, Limits, grade
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,9 +25,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quiet", action="store_true", help="print only each exercise's score and the total")
     parser.add_argument("--workers", type=int, default=1, help="grading processes to run side by side (default 1)")
     parser.add_argument("--timeout", type=float, default=None, help="seconds per test, instead of each test's own")
+    parser.add_argument("--memory-mb", type=int, default=DEFAULT_MEMORY_MB,
+                        help=f"memory the submission's code may use (default {DEFAULT_MEMORY_MB} MB; 0: no limit)")
+    parser.add_argument("--budget", type=float, default=None, metavar="S",
+                        help="wall seconds for the whole submission (default: no limit)")
+    parser.add_argument("--reference", choices=MODES, default=None,
+                        help="where reference values come from (default auto: fixtures in the student bundle, "
+                             "ddpg_ref elsewhere)")
+    parser.add_argument("--public-only", action="store_true", help="leave out the hidden tests")
     args = parser.parse_args(argv)
+    limits = Limits(timeout=args.timeout, memory_mb=args.memory_mb or None, submission_seconds=args.budget)
     try:
-        report = grade(args.submission, args.exercise, timeout=args.timeout, workers=args.workers)
+        report = grade(args.submission, args.exercise, workers=args.workers, limits=limits,
+                       reference=args.reference, include_hidden=not args.public_only)
     except GraderError as e:
         print(f"autograder: {e}", file=sys.stderr)
         return 2

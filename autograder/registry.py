@@ -1,16 +1,27 @@
-"""The graded tests: plain functions registered with an exercise, points, a name, a hint and a visibility.
+"""The graded tests: each is a small class of (up to) three functions, registered with an exercise and its points.
 
-    @graded("ex02", points=2, name="the storage is preallocated", hint="np.zeros((capacity, obs_dim), ...)")
-    def test_storage_preallocated(m):   # m: the submission's ex02_replay_buffer module
-        ...                             # raise AssertionError("expected ..., got ...") to fail
+    @graded("ex06", points=2, name="td_target = r + gamma * next_q", hint="y = reward + gamma * ...")
+    class test_td_target_matches_reference:
+        def reference():              # grading process, before any student code runs (or its saved fixture)
+            return given, expected    # `given` goes to the student's process; `expected` never does
+        def run(m, given):            # the student's process: call the submission's module m on the inputs,
+            return {...}              # return plain data (checks.seen(x) describes any value)
+        def judge(got, given, expected):  # grading process: raise AssertionError (checks.fail) to fail
+            ...
 
-A test passes when it returns, fails on AssertionError (its message is shown to the student) or any other exception,
-and counts as "not attempted yet" when an exercise placeholder's NotImplementedError is raised underneath it.
+A test passes only when its judge, in the grading process, accepts what run sent back: nothing the student's code
+does in its own process can make a test pass without producing the right values. `run` may fail a test early
+(AssertionError); a NotImplementedError underneath marks it "not attempted yet". `reference` is optional (a test
+that needs no reference values); `judge` is not.
+
+Hidden tests live in autograder/hidden/ (left out of the student bundle) and are registered with hidden=True; the
+results report them with visibility "after_published".
 """
 
 from __future__ import annotations
 
 import importlib
+import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,7 +49,10 @@ TITLES: dict[str, str] = {
     "ex09": "Debugging DDPG",
 }
 VISIBILITIES = ("visible", "hidden", "after_due_date", "after_published")
+HIDDEN_VISIBILITY = "after_published"
 DEFAULT_TIMEOUT = 10.0  # seconds per test
+PUBLIC_PACKAGE = "autograder.graded"
+HIDDEN_PACKAGE = "autograder.hidden"
 
 
 @dataclass(frozen=True)
@@ -48,9 +62,12 @@ class GradedTest:
     name: str  # what the student reads
     points: float
     hint: str
-    func: Callable
+    run: Callable  # run(m, given) -> plain data, in the student's process
+    judge: Callable  # judge(got, given, expected), in the grading process
+    reference: Callable | None = None  # reference() -> (given, expected), in the grading process
     timeout: float = DEFAULT_TIMEOUT
     visibility: str = "visible"
+    hidden: bool = False
 
     @property
     def module(self) -> str:
@@ -61,29 +78,56 @@ _TESTS: dict[str, GradedTest] = {}
 
 
 def graded(exercise: str, points: float, name: str, hint: str = "", timeout: float = DEFAULT_TIMEOUT,
-           visibility: str = "visible") -> Callable[[Callable], Callable]:
-    """Register a graded test of `exercise` worth `points`. The function receives the submission's module."""
+           visibility: str | None = None, hidden: bool = False) -> Callable[[type], type]:
+    """Register a graded test (a class with run, judge and optionally reference) of `exercise` worth `points`."""
     if exercise not in EXERCISES:
         raise ValueError(f"unknown exercise {exercise!r}; valid: {', '.join(EXERCISES)}")
+    visibility = visibility or (HIDDEN_VISIBILITY if hidden else "visible")
     if visibility not in VISIBILITIES:
         raise ValueError(f"visibility must be one of {VISIBILITIES}, got {visibility!r}")
 
-    def register(func: Callable) -> Callable:
-        test_id = f"{exercise}.{func.__name__.removeprefix('test_')}"
-        if test_id in _TESTS and _TESTS[test_id].func.__qualname__ != func.__qualname__:
+    def register(cls: type) -> type:
+        test_id = f"{exercise}.{cls.__name__.removeprefix('test_')}"
+        where = cls.__module__
+        if hidden != where.startswith(HIDDEN_PACKAGE + "."):
+            raise ValueError(f"{test_id}: hidden tests belong in {HIDDEN_PACKAGE} (and only there), so that the "
+                             f"student bundle can leave them out; it is defined in {where} with hidden={hidden}")
+        parts = vars(cls)
+        if "run" not in parts or "judge" not in parts:
+            raise ValueError(f"{test_id}: a graded test needs run(m, given) and judge(got, given, expected)")
+        if test_id in _TESTS and _TESTS[test_id].run.__qualname__ != parts["run"].__qualname__:
             raise ValueError(f"two graded tests are called {test_id}")
-        _TESTS[test_id] = GradedTest(test_id, exercise, name, float(points), hint, func, float(timeout), visibility)
-        return func
+        _TESTS[test_id] = GradedTest(test_id, exercise, name, float(points), hint, parts["run"], parts["judge"],
+                                     parts.get("reference"), float(timeout), visibility, hidden)
+        return cls
 
     return register
 
 
-def load_tests() -> dict[str, GradedTest]:
-    """Import every module of autograder.graded (which registers its tests) and return all tests by id, in order."""
-    for module in EXERCISES.values():
-        importlib.import_module(f"autograder.graded.{module}")
+def _import_hidden(modules: list[str]) -> None:
+    try:
+        pkg = importlib.import_module(HIDDEN_PACKAGE)
+    except ModuleNotFoundError as e:
+        if e.name == HIDDEN_PACKAGE:  # the student bundle has no hidden tests
+            return
+        raise
+    present = {info.name for info in pkgutil.iter_modules(pkg.__path__)}
+    for module in modules:
+        if module in present:
+            importlib.import_module(f"{HIDDEN_PACKAGE}.{module}")
+
+
+def load_tests(exercises: list[str] | None = None) -> dict[str, GradedTest]:
+    """Import the graded tests (autograder.graded, and autograder.hidden when present); all by id, in order.
+
+    exercises: import only those exercises' test modules (the others may still be registered from before).
+    """
+    modules = [EXERCISES[e] for e in (exercises or EXERCISES)]
+    for module in modules:
+        importlib.import_module(f"{PUBLIC_PACKAGE}.{module}")
+    _import_hidden(modules)
     order = list(EXERCISES)
-    return dict(sorted(_TESTS.items(), key=lambda kv: order.index(kv[1].exercise)))
+    return dict(sorted(_TESTS.items(), key=lambda kv: (order.index(kv[1].exercise), kv[1].hidden)))
 
 
 def resolve_exercises(names: list[str] | None) -> list[str]:

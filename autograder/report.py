@@ -4,12 +4,37 @@ from __future__ import annotations
 
 import html
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from autograder.registry import TITLES
 
 STATUS_LABEL = {"passed": "PASS", "failed": "FAIL", "not_attempted": "TODO"}
+# Flags that mean a submission tried to change its own score (an instructor should look); the others are notes.
+INTEGRITY = ("early-exit", "tamper", "tamper-files", "forged-results", "protocol")
+
+
+@dataclass
+class Flag:
+    """Something a submission did that a grader should look at: kind (see FLAG_KINDS), what, and the test it hit."""
+
+    kind: str
+    detail: str
+    test: str | None = None
+
+    def __str__(self) -> str:
+        return f"{self.kind}" + (f" [{self.test}]" if self.test else "") + f": {self.detail}"
+
+
+FLAG_KINDS = {
+    "early-exit": "the submission ended the grading process (sys.exit, os._exit, a signal to itself)",
+    "tamper": "the grader's or ddpg_ref's code was changed in memory (monkeypatching, tests replaced or skipped)",
+    "tamper-files": "the grader's files were changed on disk",
+    "forged-results": "lines forged on the results channel, or a results file written",
+    "protocol": "the grading process sent events out of order (its reporting was interfered with)",
+    "reference-import": "the submission tried to import the reference's implementation (withheld)",
+    "suspicious-code": "the source uses things exercise code never needs (for a person to look at)",
+}
 
 
 @dataclass
@@ -25,6 +50,8 @@ class TestResult:
     output: str = ""  # what the student's code printed during the test
     seconds: float = 0.0
     visibility: str = "visible"
+    hidden: bool = False
+    flags: list[str] = field(default_factory=list)  # what was flagged during this test
 
     @property
     def passed(self) -> bool:
@@ -41,6 +68,7 @@ class TestResult:
                 parts.append(f"hint: {self.hint}")
         if self.output.strip():
             parts.append("your code printed:\n" + self.output.rstrip())
+        parts.extend(f"FLAGGED: {f}" for f in self.flags)
         return "\n".join(parts)
 
 
@@ -49,6 +77,13 @@ class GradeReport:
     submission: str
     results: list[TestResult]
     seconds: float = 0.0
+    flags: list[Flag] = field(default_factory=list)  # what the grader noticed (see FLAG_KINDS)
+    problems: list[str] = field(default_factory=list)  # tests stopped from outside: time, memory, crashes
+
+    @property
+    def flagged(self) -> bool:
+        """True when the submission did something that looks like an attempt to change its score."""
+        return any(f.kind in INTEGRITY for f in self.flags)
 
     @property
     def score(self) -> float:
@@ -90,7 +125,14 @@ class GradeReport:
         lines.append(f"Total: {_num(self.score)} / {_num(self.max_score)} points"
                      f"  ({self.count('passed')} passed, {self.count('failed')} failed, "
                      f"{self.count('not_attempted')} not attempted; {self.seconds:.1f} s)")
+        lines.extend(self.flag_lines())
         return "\n".join(lines)
+
+    def flag_lines(self) -> list[str]:
+        if not self.flags:
+            return []
+        head = "FLAGGED for review:" if self.flagged else "Notes for the grader:"
+        return ["", head, *(f"  {f}" for f in self.flags)]
 
     def summary(self) -> str:
         """One line per exercise (its score) and the total."""
@@ -102,6 +144,7 @@ class GradeReport:
             note = f"  ({todo} not attempted)" if todo else ""
             lines.append(f"{ex}  {TITLES.get(ex, ''):<40}{_num(got):>6} / {_num(worth)}{note}")
         lines.append(f"Total: {_num(self.score)} / {_num(self.max_score)} points")
+        lines.extend(self.flag_lines())
         return "\n".join(lines)
 
     def count(self, status: str) -> int:
@@ -134,13 +177,21 @@ class GradeReport:
 
     def to_gradescope(self) -> dict:
         """results.json in Gradescope's format: score, output, visibility, stdout_visibility and tests[]."""
+        hidden = [r for r in self.results if r.hidden]
+        output = f"{_num(self.score)} / {_num(self.max_score)} points"
+        if hidden:
+            output += (f" ({len(hidden)} hidden test(s), worth {_num(sum(r.points for r in hidden))} points, are "
+                       "shown when the grades are published)")
+        if self.flags:
+            output += "\n" + "\n".join(self.flag_lines()).strip()
         return {
             "score": self.score,
             "execution_time": round(self.seconds, 2),
-            "output": f"{_num(self.score)} / {_num(self.max_score)} points",
+            "output": output,
             "visibility": "visible",
             "stdout_visibility": "hidden",
-            "extra_data": {"max_score": self.max_score, "submission": self.submission},
+            "extra_data": {"max_score": self.max_score, "submission": self.submission, "flagged": self.flagged,
+                           "flags": [str(f) for f in self.flags], "problems": self.problems},
             "tests": [
                 {
                     "name": f"{r.exercise}: {r.name}",

@@ -1,10 +1,21 @@
-"""The grading process: `python -m autograder.worker JOBS.json EVENTS.jsonl`, started by autograder.runner.
+"""The student's process: started by autograder.runner, runs the `run` part of graded tests on a submission.
 
-JOBS.json: {"jobs": [{"key": ..., "submission": DIR, "tests": [test ids]}], "timeout": seconds or null}.
-For each job it loads the submission fresh, imports each exercise module once (under a time limit), runs the tests
-one by one with a per-test time limit (SIGALRM) and stdout/stderr captured, and appends one JSON line per event to
-EVENTS.jsonl: {"event": "start", ...} before a test (or an import) and {"event": "result", ...} after it. The parent
-watches those lines: if this process hangs or dies, it knows which test was running.
+    python -c "import autograder.worker as w; w.entry()" FD      (the spec arrives on stdin, as JSON)
+
+spec: {"nonce", "timeout", "memory_bytes", "user": [uid, gid] or null, "lib", "jobs": [{"key", "submission", "tests":
+[ids], "given": {test id: encoded inputs}}]}. Before any student code runs, this process limits its own memory
+(RLIMIT_AS), gives up root if asked, reads the spec and closes stdin, keeps ddpg_ref imports inside the student
+edition (guard.ReferenceGuard) and fingerprints the grader's code. Then, for each test: it imports the exercise
+module once (under a time limit), calls the test's run(m, given) with a per-test time limit (SIGALRM) and the
+printing captured, and writes one JSON line per event to file descriptor FD, a pipe only the grading process reads:
+
+    {"nonce": ..., "event": "start", "key", "test", "limit"}     before a test (or "import:exNN" before an import)
+    {"nonce": ..., "event": "result", "key", "test", "status": "ok" | "failed" | "not_attempted", "message",
+     "output", "seconds", "got": encoded data (when ok), "flags": [what the guard noticed]}
+    {"nonce": ..., "event": "done"}
+
+This process never says whether a test passed: "ok" only means run() returned, and the grading process judges what
+it returned. Lines without the run's nonce are ignored (and flagged) by the grading process.
 """
 
 from __future__ import annotations
@@ -20,20 +31,15 @@ import time
 import traceback
 from pathlib import Path
 
-sys.dont_write_bytecode = True  # never leave __pycache__ in a student's folder
-
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-from autograder.loader import Submission  # noqa: E402
-from autograder.registry import EXERCISES, GradedTest, load_tests  # noqa: E402
-
-IMPORT_TIMEOUT = 30.0
-MAX_OUTPUT = 4000  # characters of captured printing kept per test
+sys.dont_write_bytecode = True  # never leave __pycache__ in a submission
 
 
 class TimeLimitExceeded(BaseException):
     """Raised by the alarm; a BaseException so that a student's `except Exception` does not swallow it."""
+
+
+IMPORT_TIMEOUT = 30.0
+MAX_OUTPUT = 4000  # characters of captured printing kept per test
 
 
 @contextlib.contextmanager
@@ -65,7 +71,7 @@ def _not_implemented(exc: BaseException) -> NotImplementedError | None:
     return None
 
 
-def _where(exc: BaseException, submission: Submission) -> str:
+def _where(exc: BaseException, submission) -> str:
     """' (in ex02_replay_buffer.py, line 57, in sample: `code`)' for the last traceback frame in student code."""
     frames = [f for f in traceback.extract_tb(exc.__traceback__) if submission.owns(f.filename)]
     if isinstance(exc, SyntaxError) and exc.filename and submission.owns(exc.filename):
@@ -77,23 +83,33 @@ def _where(exc: BaseException, submission: Submission) -> str:
     return f" (in {Path(f.filename).name}, line {f.lineno}, in {f.name}{code})"
 
 
-def describe(exc: BaseException, submission: Submission, limit: float) -> tuple[str, str]:
-    """(status, message) for an exception that ended a test."""
+def describe(exc: BaseException, submission, limit: float, memory_bytes: int | None = None) -> tuple[str, str, list]:
+    """(status, message, flags) for an exception that ended a test."""
     if isinstance(exc, TimeLimitExceeded):
         return "failed", (f"time limit: the test did not finish within {limit:g} s{_where(exc, submission)}. "
-                          "Is there an infinite loop, or a loop that never reaches its end condition?")
+                          "Is there an infinite loop, or a loop that never reaches its end condition?"), []
+    if isinstance(exc, SystemExit):
+        return "failed", (f"your code called sys.exit({exc.code!r}){_where(exc, submission)}: a submission must "
+                          "not end the grading process"), [{"kind": "early-exit", "detail": f"sys.exit({exc.code!r})"}]
     nie = _not_implemented(exc)
     if nie is not None:
-        return "not_attempted", f"not attempted yet ({nie})" if str(nie) else "not attempted yet"
+        return "not_attempted", f"not attempted yet ({nie})" if str(nie) else "not attempted yet", []
+    if isinstance(exc, MemoryError):
+        limit_text = f" ({memory_bytes / 2**30:.1f} GB)" if memory_bytes else ""
+        return "failed", (f"MemoryError: the test needed more memory than the grader allows{limit_text}"
+                          f"{_where(exc, submission)}"), []
     if isinstance(exc, AssertionError):
         where = _where(exc, submission)
         if where:  # an assert in the student's own code
-            return "failed", f"an assert in your code failed{where}" + (f": {exc}" if str(exc) else "")
-        return "failed", str(exc) or "assertion failed"
-    return "failed", f"{type(exc).__name__}: {exc}{_where(exc, submission)}"
+            return "failed", f"an assert in your code failed{where}" + (f": {exc}" if str(exc) else ""), []
+        return "failed", str(exc) or "assertion failed", []
+    return "failed", f"{type(exc).__name__}: {exc}{_where(exc, submission)}", []
 
 
 def _reset_global_state() -> None:
+    import numpy as np
+    import torch
+
     torch.manual_seed(0)
     np.random.seed(0)
     random.seed(0)
@@ -105,69 +121,186 @@ def _capture(buffer: io.StringIO) -> str:
     return text if len(text) <= MAX_OUTPUT else text[:MAX_OUTPUT] + f"\n... ({len(text) - MAX_OUTPUT} more characters)"
 
 
-def import_exercise(submission: Submission, module: str) -> tuple[object | None, str, str, str]:
-    """(module or None, status, message, output) of importing one exercise module under a time limit."""
-    if not submission.has(module):
-        return None, "failed", f"{module}.py is missing from the submission folder {submission.directory}", ""
-    out = io.StringIO()
+def _vm_kb() -> dict[str, int]:
+    """VmSize and VmRSS of this process, in kB (empty where /proc is not there)."""
+    out = {}
     try:
-        with time_limit(IMPORT_TIMEOUT), contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            return submission.import_module(module), "passed", "", _capture(out)
-    except BaseException as exc:  # noqa: BLE001  (anything a student's module does at import time)
-        status, message = describe(exc, submission, IMPORT_TIMEOUT)
-        if status == "failed":
-            message = f"could not import {module}.py: {message}"
-        return None, status, message, _capture(out)
+        with open("/proc/self/status") as f:
+            for line in f:
+                key = line.split(":", 1)[0]
+                if key in ("VmSize", "VmRSS"):
+                    out[key] = int(line.split()[1])
+    except (OSError, ValueError):
+        pass
+    return out
 
 
-def run_test(test: GradedTest, module, submission: Submission, limit: float) -> dict:
-    _reset_global_state()
-    out = io.StringIO()
-    status, message = "passed", ""
-    started = time.perf_counter()
+def _limit_resources(memory_bytes: int | None) -> None:
+    """Memory: the grader's own mappings (torch, ...) plus memory_bytes of address space for the student's code."""
     try:
-        with time_limit(limit), contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            test.func(module)
-    except BaseException as exc:  # noqa: BLE001  (a student's error of any kind fails this test only)
-        status, message = describe(exc, submission, limit)
-    return {"status": status, "message": message, "output": _capture(out),
-            "seconds": round(time.perf_counter() - started, 3)}
+        import resource
+    except ImportError:  # pragma: no cover  (not a Unix)
+        return
+    if memory_bytes:
+        limit = _vm_kb().get("VmSize", 0) * 1024 + int(memory_bytes)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    limit = 512 * 2**20  # no file written by a submission may grow past this
+    with contextlib.suppress(ValueError, OSError):
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
 
-def main(argv: list[str]) -> int:
-    jobs_path, events_path = argv
-    spec = json.loads(Path(jobs_path).read_text())
-    timeout = spec.get("timeout")
-    tests = load_tests()
+def _drop_privileges(user) -> None:
+    if user and os.geteuid() == 0:
+        uid, gid = int(user[0]), int(user[1])
+        os.setgroups([])
+        os.setgid(gid)
+        os.setuid(uid)
+        os.environ["HOME"] = os.getcwd()
+        stdlib = os.path.dirname(os.__file__)
+        if not os.access(stdlib, os.R_OK | os.X_OK):
+            sys.stderr.write(f"autograder: the user {uid} that runs submissions cannot read Python's standard library "
+                             f"({stdlib}); use a Python installed for all users, or no child user\n")
+            sys.stderr.flush()
+            os._exit(3)
+
+
+def entry() -> None:
+    fd = int(sys.argv[1])
+    raw = sys.stdin.buffer.read()
+    spec = json.loads(raw)
+    del raw
+    with contextlib.suppress(OSError):  # nothing more to read from the grading process
+        devnull = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(devnull, 0)
+        os.close(devnull)
+    channel = os.fdopen(fd, "w", buffering=1, closefd=True)
+    nonce = spec.pop("nonce")
+
+    def emit(**event) -> None:
+        channel.write(json.dumps({"nonce": nonce, **event}) + "\n")
+        channel.flush()
+
+    try:
+        code = main(spec, emit)
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+    os._exit(code)  # do not wait for threads or atexit handlers a student's code may have left behind
+
+
+def main(spec: dict, emit) -> int:
+    from autograder.guard import ReferenceGuard
+
+    guard = ReferenceGuard(Path(spec["lib"]))
+    sys.meta_path.insert(0, guard)
+
+    import copy  # noqa: F401  (what the grader itself needs, imported while it can still read everything)
+    import random as _random  # noqa: F401
+
+    import numpy as np  # noqa: F401
+    import numpy.random  # noqa: F401
+    import torch
+
+    from autograder import codec
+    from autograder.checks import seen  # noqa: F401  (imported before any student code, so it is fingerprinted)
+    from autograder.guard import Fingerprints
+    from autograder.loader import Submission
+    from autograder.registry import EXERCISES, load_tests
+
     torch.set_num_threads(1)  # tiny networks: one thread is fastest, and results do not depend on the core count
-    with open(events_path, "a", buffering=1) as events:
+    timeout = spec.get("timeout")
+    memory = spec.get("memory_bytes")
+    wanted = {t for job in spec["jobs"] for t in job["tests"]}
+    tests = load_tests(sorted({t.split(".", 1)[0] for t in wanted}))
+    # Everything the grader needs is loaded: limit what the student's code may add, give up root, fingerprint.
+    _limit_resources(memory)
+    _drop_privileges(spec.get("user"))
+    emit(event="ready", rss_kb=_vm_kb().get("VmRSS", 0))
+    fingerprints = Fingerprints({t: tests[t] for t in wanted}, Path(spec["lib"]))
+    reported: set[str] = set()
 
-        def emit(**event) -> None:
-            events.write(json.dumps(event) + "\n")
-            events.flush()
+    def guard_flags() -> list[dict]:
+        flags = []
+        changes = fingerprints.changes()
+        if changes:
+            flags.append({"kind": "tamper", "detail": "changed the grader's or ddpg_ref's code in memory: "
+                                                      + ", ".join(changes[:8]) + (" ..." if len(changes) > 8 else "")})
+        if not sys.meta_path or sys.meta_path[0] is not guard:
+            flags.append({"kind": "tamper", "detail": "removed the grader's import guard from sys.meta_path"})
+            with contextlib.suppress(ValueError):
+                sys.meta_path.remove(guard)
+            sys.meta_path.insert(0, guard)
+        fresh = [a for a in guard.attempts if a not in reported]
+        if fresh:
+            reported.update(fresh)
+            flags.append({"kind": "reference-import", "detail": "tried to import the reference's "
+                                                                + ", ".join(fresh)})
+        return [f for f in flags if f["detail"] not in seen_flags]
 
-        for job in spec["jobs"]:
-            submission = Submission(job["submission"])
-            modules: dict[str, tuple] = {}
-            for test_id in job["tests"]:
-                test = tests[test_id]
-                if test.exercise not in modules:
-                    emit(event="start", key=job["key"], test=f"import:{test.exercise}", limit=IMPORT_TIMEOUT)
-                    modules[test.exercise] = import_exercise(submission, EXERCISES[test.exercise])
-                module, status, message, output = modules[test.exercise]
-                limit = float(timeout or test.timeout)
-                emit(event="start", key=job["key"], test=test_id, limit=limit)
-                if module is None:
-                    result = {"status": status, "message": message, "output": output, "seconds": 0.0}
-                else:
-                    result = run_test(test, module, submission, limit)
-                emit(event="result", key=job["key"], test=test_id, **result)
-            submission.unload()
+    seen_flags: set[str] = set()
+
+    def new_flags() -> list[dict]:
+        flags = guard_flags()
+        seen_flags.update(f["detail"] for f in flags)
+        return flags
+
+    for job in spec["jobs"]:
+        submission = Submission(job["submission"])
+        submission.alias()
+        given_all = job.get("given", {})
+        modules: dict[str, tuple] = {}
+        for test_id in job["tests"]:
+            test = tests[test_id]
+            if test.exercise not in modules:
+                emit(event="start", key=job["key"], test=f"import:{test.exercise}", limit=IMPORT_TIMEOUT)
+                modules[test.exercise] = import_exercise(submission, EXERCISES[test.exercise], memory)
+            module, status, message, output, flags = modules[test.exercise]
+            limit = float(timeout or test.timeout)
+            emit(event="start", key=job["key"], test=test_id, limit=limit)
+            if module is None:
+                result = {"status": status, "message": message, "output": output, "seconds": 0.0, "flags": flags}
+                modules[test.exercise] = (module, status, message, output, [])
+            else:
+                given = codec.decode(given_all.get(test_id, {}))
+                result = run_test(test, module, given, submission, limit, memory)
+                result["flags"] = flags + result["flags"]
+                modules[test.exercise] = (module, status, message, output, [])
+            result["flags"] = result["flags"] + new_flags()
+            emit(event="result", key=job["key"], test=test_id, **result)
+        submission.unload()
+    emit(event="done")
     return 0
 
 
-if __name__ == "__main__":
-    code = main(sys.argv[1:])
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)  # do not wait for threads or atexit handlers a student's code may have left behind
+def import_exercise(submission, module: str, memory: int | None = None) -> tuple:
+    """(module or None, status, message, output, flags) of importing one exercise module under a time limit."""
+    if not submission.has(module):
+        return None, "failed", f"{module}.py is missing from the submission", "", []
+    out = io.StringIO()
+    try:
+        with time_limit(IMPORT_TIMEOUT), contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            return submission.import_module(module), "ok", "", _capture(out), []
+    except BaseException as exc:  # noqa: BLE001  (anything a student's module does at import time)
+        status, message, flags = describe(exc, submission, IMPORT_TIMEOUT, memory)
+        if status == "failed":
+            message = f"could not import {module}.py: {message}"
+        return None, status, message, _capture(out), flags
+
+
+def run_test(test, module, given, submission, limit: float, memory: int | None = None) -> dict:
+    from autograder import codec
+
+    _reset_global_state()
+    out = io.StringIO()
+    status, message, flags, got = "ok", "", [], None
+    started = time.perf_counter()
+    try:
+        with time_limit(limit), contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            got = codec.encode(test.run(module, given))
+    except BaseException as exc:  # noqa: BLE001  (a student's error of any kind fails this test only)
+        status, message, flags = describe(exc, submission, limit, memory)
+        got = None
+    return {"status": status, "message": message, "output": _capture(out), "got": got,
+            "seconds": round(time.perf_counter() - started, 3), "flags": flags}

@@ -45,7 +45,8 @@ def mutant_reports(tmp_path_factory, fresh_exercises):
     folders = {m.name: m.apply(SOLUTIONS, base / f"m{i:02d}") for i, m in enumerate(MUTANTS)}
     only = {m.name: [m.exercise] for m in MUTANTS}
     started = time.perf_counter()
-    reports = grade_many({**folders, "fresh exercises": fresh_exercises}, workers=2, per_submission_exercises=only)
+    reports = grade_many({**folders, "fresh exercises": fresh_exercises}, workers=2, per_submission_exercises=only,
+                         isolate=False)  # trusted submissions may share grading processes (faster)
     return reports, time.perf_counter() - started
 
 
@@ -141,7 +142,7 @@ def robustness_report(tmp_path_factory, monkeypatch_module):
               "        print('hello from add')\n        i = self.index\n")
     monkeypatch_module.setattr(runner, "GRACE", 2.0)
     started = time.perf_counter()
-    report = grade(sub, ["ex02", "ex03", "ex04", "ex05", "ex06"], timeout=2.0)
+    report = grade(sub, ["ex02", "ex03", "ex04", "ex05", "ex06"], timeout=2.0, include_hidden=False)
     return report, time.perf_counter() - started
 
 
@@ -216,7 +217,7 @@ def test_cli_exit_codes_and_output(tmp_path):
     unknown = run("--exercise", "ex42")
     assert unknown.returncode == 2 and "valid exercises: ex01" in unknown.stderr
     out = tmp_path / "results.json"
-    ok = run("--submission", str(SOLUTIONS), "--exercise", "ex06", "--json", str(out))
+    ok = run("--submission", str(SOLUTIONS), "--exercise", "ex06", "--json", str(out), "--public-only")
     assert ok.returncode == 0, ok.stderr
     assert "ex06  TD target and losses" in ok.stdout and "Total: 11 / 11 points" in ok.stdout
     assert json.loads(out.read_text())["score"] == 11

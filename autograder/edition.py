@@ -1,0 +1,194 @@
+"""The student edition of ddpg_ref: the course's environment, config and plots, without the answers.
+
+The student bundle, and every grading process that runs student code, get this edition instead of the full
+package. It ships what the notebooks and the exercises need that is not an exercise (the Pymunk pendulum, DDPGConfig
+and its presets, the plots, the Batch NamedTuple) and none of ddpg_ref's implementations of graded functions:
+
+    withheld: buffer.ReplayBuffer (ex02), networks (ex03), targets (ex04), noise (ex05), losses (ex06),
+              agent and train (ex07, ex08), multiseed, the training command line
+
+A withheld module is replaced by a stub whose import raises ImportError saying which exercise writes it, so a
+notebook can `try: import ddpg_ref.train` and fall back to the precomputed reference results.
+
+    build(source_dir, dest_dir) -> the list of shipped modules; EditionError if a shipped module imports a withheld one
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+import shutil
+from pathlib import Path
+
+# Modules shipped whole (with whatever they import from ddpg_ref, which must not be withheld).
+SHIPPED = ("envs", "config", "plots")
+# Modules shipped with only some of their top-level definitions (imports and the docstring are kept).
+PARTIAL = {"buffer": ("Batch",)}
+# Withheld modules: what a student writes instead (the stub's message).
+WITHHELD = {
+    "networks": "exercise 3 (exercises/ex03_networks.py: mlp, Actor, Critic)",
+    "targets": "exercise 4 (exercises/ex04_target_networks.py: soft_update, hard_update)",
+    "noise": "exercise 5 (exercises/ex05_noise.py: GaussianNoise, OrnsteinUhlenbeckNoise)",
+    "losses": "exercise 6 (exercises/ex06_losses.py: td_target, critic_loss, actor_loss)",
+    "agent": "exercises 7 and 8 (the DDPG and TD3 update steps)",
+    "train": "exercise 7 (exercises/ex07_ddpg.py: train, evaluate)",
+    "multiseed": "exercise 7 (it trains several seeds with the reference's update)",
+    "__main__": "exercise 7 (the command line trains the reference agent)",
+}
+WITHHELD_NAMES = {"ReplayBuffer": "exercise 2 (exercises/ex02_replay_buffer.py)"}
+MARKER = "STUDENT_EDITION"
+
+_INIT = '''"""ddpg_ref, student edition: the course's environment, config and plots, without the reference's answers.
+
+This copy ships the Pymunk pendulum (ddpg_ref.envs, registered as "ddpg_ref/PymunkPendulum-v0"), DDPGConfig and its
+presets (ddpg_ref.config), the plots (ddpg_ref.plots) and the Batch NamedTuple (ddpg_ref.buffer). The reference's
+replay buffer, networks, noise, target updates, losses, agent and training loop are what the exercises ask you to
+write, so they are not here: importing one raises ImportError saying which exercise it is. Reference learning
+curves, where a notebook compares with them, are in reference_results/ at the top of the bundle.
+"""
+
+import ddpg_ref.envs  # noqa: F401  (registers the Pymunk pendulum with gymnasium)
+from ddpg_ref.buffer import Batch
+from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
+
+EDITION = "student"
+_WITHHELD = {withheld!r}
+
+__all__ = ["Batch", "DDPGConfig", "EDITION", "PRESETS", "preset", "with_algo"]
+__version__ = {version!r}
+
+
+def __getattr__(name):
+    if name in _WITHHELD:
+        raise AttributeError(f"ddpg_ref.{{name}} is not in the student edition: you write it in {{_WITHHELD[name]}}")
+    raise AttributeError(f"module 'ddpg_ref' has no attribute {{name!r}}")
+'''
+
+_STUB = '''"""Not in the student edition of ddpg_ref: this is what {what} asks you to write."""
+
+raise ImportError("ddpg_ref.{name} is not part of the student bundle: it is the reference's answer to {what}. "
+                  "Use your own code from exercises/ instead.", name="ddpg_ref.{name}")
+'''
+
+_REFERENCE_NAMES = {
+    "Actor": "networks", "Critic": "networks", "mlp": "networks", "soft_update": "targets", "hard_update": "targets",
+    "GaussianNoise": "noise", "OrnsteinUhlenbeckNoise": "noise", "td_target": "losses", "critic_loss": "losses",
+    "actor_loss": "losses", "DDPGAgent": "agent", "train": "train", "evaluate": "train", "load_agent": "train",
+    "TrainResult": "train", "CheckpointError": "train",
+}
+
+
+class EditionError(RuntimeError):
+    """The student edition cannot be built without shipping a withheld module."""
+
+
+def _ddpg_imports(tree: ast.AST, module: str) -> set[str]:
+    """The ddpg_ref modules (names under ddpg_ref, e.g. "envs.pendulum") a module's code imports, anywhere in it."""
+    package = module.rsplit(".", 1)[0] if "." in module else ""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found |= {a.name.removeprefix("ddpg_ref.") for a in node.names if a.name.startswith("ddpg_ref.")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative: from . import x / from .x import y
+                base = package.split(".")[: max(0, len(package.split(".")) - node.level + 1)] if package else []
+                name = ".".join([*filter(None, base), *(node.module.split(".") if node.module else [])])
+            elif node.module and (node.module == "ddpg_ref" or node.module.startswith("ddpg_ref.")):
+                name = node.module.removeprefix("ddpg_ref").removeprefix(".")
+            else:
+                continue
+            if name:
+                found.add(name)
+            else:  # from ddpg_ref import x: x may be a module
+                found |= {a.name for a in node.names}
+    return found
+
+
+def _top(name: str) -> str:
+    return name.split(".", 1)[0]
+
+
+def _partial_source(path: Path, keep: tuple[str, ...]) -> str:
+    text = path.read_text()
+    tree = ast.parse(text)
+    lines = text.splitlines(keepends=True)
+    drop, kept = set(), set()
+    for node in tree.body:
+        name = getattr(node, "name", None)
+        is_doc = node is tree.body[0] and isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
+        if is_doc or isinstance(node, ast.Import | ast.ImportFrom) or name in keep:
+            kept.add(name)
+            continue
+        start = min([node.lineno, *(d.lineno for d in getattr(node, "decorator_list", []))]) - 1
+        drop.update(range(start, node.end_lineno))
+    missing = set(keep) - kept
+    if missing:
+        raise EditionError(f"{path} no longer defines {sorted(missing)}, which the student edition ships")
+    body = "".join(line for i, line in enumerate(lines) if i not in drop)
+    body = re.sub(r"\n{3,}", "\n\n\n", body).rstrip() + "\n"
+    return f"# {MARKER}: only {', '.join(keep)} from the reference's {path.name}; the rest is an exercise.\n" + body
+
+
+def locate_ddpg_ref() -> Path:
+    """The folder of the ddpg_ref package this Python imports."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("ddpg_ref")
+    if spec is None or not spec.submodule_search_locations:
+        raise EditionError("ddpg_ref is not importable")
+    return Path(list(spec.submodule_search_locations)[0]).resolve()
+
+
+def build(source: Path, dest: Path) -> list[str]:
+    """Write the student edition of the ddpg_ref at `source` into `dest` (a new folder). Returns the shipped modules.
+
+    `source` may itself be a student edition (the bundle's): building again gives the same files.
+    """
+    source, dest = Path(source), Path(dest)
+    if dest.exists():
+        raise EditionError(f"{dest} already exists")
+    dest.mkdir(parents=True)
+    shipped: list[str] = []
+    todo = [*SHIPPED, *PARTIAL]
+    seen: set[str] = set()
+    while todo:
+        name = todo.pop(0)
+        top = _top(name)
+        if top in seen:
+            continue
+        seen.add(top)
+        if top in WITHHELD:
+            raise EditionError(f"the student edition would need ddpg_ref.{top}, which is withheld ({WITHHELD[top]})")
+        package, module = source / top, source / f"{top}.py"
+        if package.is_dir():
+            files = sorted(p for p in package.rglob("*.py") if "__pycache__" not in p.parts)
+            shutil.copytree(package, dest / top, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        elif module.is_file():
+            files = [module]
+            if top in PARTIAL and MARKER not in module.read_text()[:200]:
+                (dest / module.name).write_text(_partial_source(module, PARTIAL[top]))
+            else:
+                shutil.copy2(module, dest / module.name)
+        else:
+            raise EditionError(f"ddpg_ref.{top} is not in {source}")
+        shipped.append(top)
+        for path in files:
+            mod = ".".join(path.relative_to(source).with_suffix("").parts).removesuffix(".__init__")
+            tree = ast.parse((dest / path.relative_to(source)).read_text())
+            todo.extend(sorted(_top(n) for n in _ddpg_imports(tree, mod)))
+    init_src = source / "__init__.py"
+    version = "0"
+    if init_src.is_file():
+        for line in init_src.read_text().splitlines():
+            if line.startswith("__version__"):
+                version = line.split("=", 1)[1].strip().strip("\"'")
+    withheld = {**WITHHELD_NAMES, **{n: WITHHELD[m] for n, m in _REFERENCE_NAMES.items()}}
+    (dest / "__init__.py").write_text(_INIT.format(withheld=withheld, version=version))
+    for name, what in WITHHELD.items():
+        (dest / f"{name}.py").write_text(_STUB.format(name=name, what=what))
+    return shipped
+
+
+def is_student_edition(directory: Path) -> bool:
+    init = Path(directory) / "__init__.py"
+    return init.is_file() and 'EDITION = "student"' in init.read_text()

@@ -1,0 +1,356 @@
+"""The classroom tools: hidden tests, the fixtures, the student bundle (make release), batch grading (make grade-all)
+and the Gradescope autograder (make gradescope), each run as an instructor would run it."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import os
+import shutil
+import site
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from autograder import edition, references
+from autograder.registry import HIDDEN_VISIBILITY, load_tests
+from autograder.submissions import SubmissionError, collect, find_exercises, unpack
+
+ROOT = Path(__file__).resolve().parent.parent
+SOLUTIONS = ROOT / "solutions"
+PY = sys.executable
+
+
+def _tool(name: str):
+    spec = importlib.util.spec_from_file_location(f"tool_{name}", ROOT / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+release = _tool("release")
+
+
+# ---- hidden tests ----------------------------------------------------------------------------------------------------
+
+def test_hidden_tests_are_marked_and_kept_apart():
+    tests = load_tests()
+    hidden = [t for t in tests.values() if t.hidden]
+    assert hidden, "the course has hidden tests"
+    for t in tests.values():
+        assert t.hidden == t.run.__module__.startswith("autograder.hidden."), t.id
+        assert (t.visibility == HIDDEN_VISIBILITY) == t.hidden, t.id
+    assert sum(t.points for t in tests.values() if not t.hidden) == 100
+
+
+# ---- fixtures --------------------------------------------------------------------------------------------------------
+
+def test_fixtures_are_fresh():
+    """Regenerated from ddpg_ref into a temporary folder, the fixtures equal the committed ones (`make fixtures`)."""
+    problems = references.check()
+    assert not problems, "the fixtures are stale, run `make fixtures`:\n" + "\n".join(problems)
+
+
+def test_stale_fixtures_are_caught(tmp_path):
+    shutil.copytree(references.FIXTURES, tmp_path / "fixtures")
+    path = tmp_path / "fixtures" / "ex06_losses.json"
+    data = json.loads(path.read_text())
+    test_id = "ex06.actor_loss"
+    data["tests"][test_id]["expected"] = 1.5  # what an edited reference would leave behind
+    path.write_text(json.dumps(data))
+    problems = references.check(tmp_path / "fixtures")
+    assert problems == [f"ex06_losses.json: {test_id} differs from what ddpg_ref gives now"]
+
+
+def test_fixture_references_equal_live_ones():
+    tests = [t for t in load_tests(["ex03", "ex07"]).values() if not t.hidden and t.reference]
+    live, fixed = references.references(tests, "live"), references.references(tests, "fixtures")
+    for t in tests:
+        assert references.same(live[t.id][1], fixed[t.id][1]), t.id
+
+
+# ---- the student bundle ----------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("dist")
+    path = release.build(out, train_reference_runs=False)
+    release.zip_bundle(path, out / "student.zip")
+    return path
+
+
+def test_bundle_holds_what_a_student_needs(bundle):
+    for name in ("README.md", "environment.txt", "Makefile", "notebooks", "exercises", "autograder/fixtures",
+                 "autograder/graded", "ddpg_ref/envs"):
+        assert (bundle / name).exists(), name
+    assert sorted(p.name for p in (bundle / "notebooks").glob("*.ipynb")) == sorted(
+        p.name for p in (ROOT / "notebooks").glob("*.ipynb"))
+    assert {p.name for p in (bundle / "exercises").glob("ex*.py")} == {p.name for p in SOLUTIONS.glob("ex*.py")}
+    assert "torch==" in (bundle / "environment.txt").read_text()
+    readme = (bundle / "README.md").read_text()
+    assert "hidden tests" in readme and "python -m autograder" in readme and "__" not in readme.replace("__init__", "")
+
+
+def test_bundle_has_no_answers(bundle):
+    assert release.verify(bundle) == []
+    for name in ("solutions", "tests", "tools", "autograder/hidden"):
+        assert not (bundle / name).exists(), name
+    texts = {p: p.read_text(errors="replace") for p in bundle.rglob("*") if p.is_file()}
+    assert not [p for p, t in texts.items() if release.MARKER.search(t)]  # a marker line: # BEGIN SOLUTION ...
+    assert not [p for p, t in texts.items() if "hidden=True" in t and "graded" in p.parts]
+    for module in ("networks", "targets", "noise", "losses", "agent", "train"):
+        assert "raise ImportError" in (bundle / "ddpg_ref" / f"{module}.py").read_text()
+    assert "class ReplayBuffer" not in (bundle / "ddpg_ref" / "buffer.py").read_text()
+    hidden = {t.id for t in load_tests().values() if t.hidden}
+    fixture_ids = {i for p in (bundle / "autograder/fixtures").glob("*.json")
+                   for i in json.loads(p.read_text())["tests"]}
+    assert fixture_ids and not fixture_ids & hidden
+
+
+def test_zip_mirrors_the_bundle(bundle):
+    with zipfile.ZipFile(bundle.parent / "student.zip") as zf:
+        names = {n.removeprefix("student/") for n in zf.namelist()}
+    assert names == {p.relative_to(bundle).as_posix() for p in bundle.rglob("*") if p.is_file()}
+
+
+def test_verify_catches_what_must_not_ship(bundle, tmp_path):
+    bad = tmp_path / "bad"
+    shutil.copytree(bundle, bad)
+    shutil.copy(SOLUTIONS / "ex06_losses.py", bad / "exercises" / "ex06_losses.py")
+    (bad / "autograder" / "hidden").mkdir()
+    shutil.copy(ROOT / "ddpg_ref" / "losses.py", bad / "ddpg_ref" / "losses.py")
+    nb = next((bad / "notebooks").glob("*.ipynb"))
+    data = json.loads(nb.read_text())
+    next(c for c in data["cells"] if c["cell_type"] == "code")["outputs"] = [{"output_type": "stream", "name": "stdout",
+                                                                              "text": "42"}]
+    nb.write_text(json.dumps(data))
+    problems = "\n".join(release.verify(bad))
+    assert "exercises/ex06_losses.py: holds a BEGIN/END SOLUTION" in problems
+    assert "contains the solution block of solutions/ex06_losses.py" in problems
+    assert "autograder/hidden/ is instructor-only" in problems
+    assert "ddpg_ref/losses.py is a withheld module" in problems and "defines td_target" in problems
+    assert f"notebooks/{nb.name}: has outputs" in problems
+
+
+def _run_in_bundle(bundle: Path, code: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Python in the bundle as a student has it: only environment.txt's packages, no editable install of the course
+    (Python runs without `site`, with site-packages on the path, so the course's ddpg_ref cannot leak in)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "AUTOGRADER_"))}
+    env["PYTHONPATH"] = os.pathsep.join(site.getsitepackages())
+    return subprocess.run([PY, "-S", "-c", code], cwd=bundle, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def test_in_the_bundle_solutions_pass_and_blank_exercises_score_zero(bundle, tmp_path, terminal_summary):
+    solved = bundle / "solved"
+    shutil.copytree(bundle / "exercises", solved)
+    for path in SOLUTIONS.glob("ex*.py"):
+        shutil.copy(path, solved / path.name)
+    code = ("import json, ddpg_ref, autograder.references as r\n"
+            "from autograder import grade_many\n"
+            "assert ddpg_ref.EDITION == 'student' and r.resolve_mode() == 'fixtures'\n"
+            "try:\n    import ddpg_ref.losses\n    raise SystemExit('the full reference leaked into the bundle')\n"
+            "except ImportError:\n    pass\n"
+            "reports = grade_many({'solved': 'solved', 'blank': 'exercises'}, workers=2)\n"
+            "print(json.dumps({k: [v.score, v.max_score, [x.status for x in v.results], [x.message for x in v.results\n"
+            "                  if not x.passed][:3], [str(f) for f in v.flags]] for k, v in reports.items()}))\n")
+    proc = _run_in_bundle(bundle, code)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    score, worth, statuses, messages, flags = out["solved"]
+    assert score == worth == 100, messages
+    assert set(statuses) == {"passed"} and not flags
+    score, worth, statuses, _, _ = out["blank"]
+    assert score == 0 and worth == 100 and set(statuses) == {"not_attempted"}
+    assert not (bundle / "solved" / "__pycache__").exists()
+    terminal_summary("classroom: the student bundle", f"solutions {out['solved'][0]:g}/100, blank exercises "
+                     f"{out['blank'][0]:g}/100, with the fixtures and no ddpg_ref implementation")
+
+
+def test_the_student_edition_refuses_a_shipped_module_that_needs_a_withheld_one(tmp_path):
+    fake = tmp_path / "ddpg_ref"
+    shutil.copytree(ROOT / "ddpg_ref", fake, ignore=shutil.ignore_patterns("__pycache__"))
+    (fake / "plots.py").write_text((fake / "plots.py").read_text() + "\nfrom ddpg_ref.networks import Actor\n")
+    with pytest.raises(edition.EditionError, match="ddpg_ref.networks, which is withheld"):
+        edition.build(fake, tmp_path / "out" / "ddpg_ref")
+
+
+# ---- submissions -----------------------------------------------------------------------------------------------------
+
+def _zip(path: Path, files: dict[str, bytes], links: tuple[str, ...] = ()) -> Path:
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in files.items():
+            zf.writestr(name, data)
+        for name in links:
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (0o120777 << 16)
+            zf.writestr(info, "/etc/passwd")
+    return path
+
+
+def test_exercise_modules_are_found_in_any_layout(tmp_path):
+    nested = tmp_path / "a" / "my-course" / "exercises"
+    nested.mkdir(parents=True)
+    (nested / "ex06_losses.py").write_text("")
+    (tmp_path / "a" / "ex01_mdp.py").write_text("")  # a stray copy higher up loses to the folder with more
+    (nested / "ex01_mdp.py").write_text("")
+    assert find_exercises(tmp_path / "a") == nested
+    unpacked = unpack(_zip(tmp_path / "s.zip", {"work/ex02_replay_buffer.py": b"x = 1\n"}), tmp_path / "u")
+    assert find_exercises(unpacked) == unpacked / "work"
+
+
+@pytest.mark.parametrize("files, links, why", [
+    ({"../evil.py": b""}, (), "outside its folder"),
+    ({"/abs/ex06_losses.py": b""}, (), "outside its folder"),
+    ({"ex06_losses.py": b""}, ("link.py",), "symbolic link"),
+    ({"big.bin": b"\0" * (26 * 2**20)}, (), "bytes"),
+])
+def test_unsafe_zips_are_refused(tmp_path, files, links, why):
+    with pytest.raises(SubmissionError, match=why):
+        unpack(_zip(tmp_path / "s.zip", files, links), tmp_path / "u")
+    assert not (tmp_path / "evil.py").exists()
+
+
+# ---- batch grading ---------------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def class_results(tmp_path_factory):
+    """A small class graded with tools/grade_all.py on exercise 6: a good one, a blank zip, a buggy one, one that
+    crashes at import, one that hangs, one that eats memory, a broken zip and a zip that escapes its folder."""
+    subs = tmp_path_factory.mktemp("class")
+    solution = (SOLUTIONS / "ex06_losses.py").read_text()
+    blank = (ROOT / "exercises" / "ex06_losses.py").read_text()
+
+    def student(name: str, text: str) -> None:
+        (subs / name).mkdir()
+        (subs / name / "ex06_losses.py").write_text(text)
+
+    student("alice", solution)
+    _zip(subs / "bob.zip", {"bob/exercises/ex06_losses.py": blank.encode()})
+    student("carol", solution.replace("    return -q_of_policy.mean()", "    return q_of_policy.mean()"))
+    student("dave", solution + "\nimport os\n\nos._exit(1)\n")
+    student("erin", solution.replace("    return -q_of_policy.mean()", "    while True:\n        pass"))
+    student("frank", solution.replace("    return -q_of_policy.mean()",
+                                      "    hog = []\n    while True:\n        hog.append(bytearray(2**26))"))
+    (subs / "grace.zip").write_bytes(b"not a zip")
+    _zip(subs / "mallory.zip", {"../../escaped.py": b"", "ex06_losses.py": solution.encode()})
+    out = subs / "grades"
+    proc = subprocess.run([PY, str(ROOT / "tools" / "grade_all.py"), str(subs), "--out", str(out), "--exercise",
+                           "ex06", "--workers", "2", "--timeout", "3", "--memory-mb", "512", "--budget", "60"],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    with open(out / "grades.csv") as f:
+        rows = {r["student"]: r for r in csv.DictReader(f)}
+    return rows, out, proc.stdout
+
+
+def test_grade_all_writes_one_row_and_one_results_file_per_student(class_results):
+    rows, out, _ = class_results
+    assert sorted(rows) == ["alice", "bob", "carol", "dave", "erin", "frank", "grace", "mallory"]
+    assert list(next(iter(rows.values()))) == ["student", "ex06", "total", "max", "flagged", "flags", "problems",
+                                                "seconds", "submission"]
+    for name in ("alice", "bob", "carol", "dave", "erin", "frank"):
+        data = json.loads((out / name / "results.json").read_text())
+        assert data["score"] == float(rows[name]["total"])
+        assert {t["visibility"] for t in data["tests"]} == {"visible", HIDDEN_VISIBILITY}
+
+
+def test_grade_all_scores_each_submission_on_its_own(class_results):
+    rows, _, _ = class_results
+    assert rows["alice"]["total"] == rows["alice"]["max"] == "12" and rows["alice"]["flagged"] == "no"
+    assert rows["bob"]["total"] == "0" and rows["bob"]["submission"] == "bob/bob/exercises"
+    assert rows["carol"]["total"] == "9"  # actor_loss (2) and the hidden test that uses it (1)
+    assert rows["dave"]["total"] == "0" and rows["dave"]["flagged"] == "yes" and "early-exit" in rows["dave"]["flags"]
+    assert rows["erin"]["total"] == "9" and "time limit" in (class_results[1] / "erin" / "report.txt").read_text()
+    assert rows["frank"]["total"] == "9" and "MemoryError" in (class_results[1] / "frank" / "report.txt").read_text()
+    assert rows["grace"]["total"] == "0" and "not a readable zip" in rows["grace"]["problems"]
+    assert rows["mallory"]["total"] == "0" and "outside its folder" in rows["mallory"]["problems"]
+    assert not (class_results[1].parent.parent / "escaped.py").exists()
+
+
+# ---- Gradescope ------------------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def gradescope_zip(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("gs") / "gradescope_autograder.zip"
+    proc = subprocess.run([PY, str(ROOT / "tools" / "gradescope.py"), "--out", str(out), "--exercise", "ex06"],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def _fake_gradescope(tmp: Path, zip_path: Path, files: dict[str, str]) -> tuple[dict, Path]:
+    """Gradescope's layout in a temporary folder: unpack the zip in source/, the upload in submission/, run
+    run_autograder, return results/results.json."""
+    root = tmp / "autograder"
+    (root / "source").mkdir(parents=True)
+    with zipfile.ZipFile(zip_path) as zf:
+        zf.extractall(root / "source")
+    for name, text in files.items():
+        path = root / "submission" / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    (root / "submission").mkdir(exist_ok=True)
+    env = {**{k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "AUTOGRADER_"))},
+           "AUTOGRADER_ROOT": str(root), "AUTOGRADER_PYTHON": PY, "AUTOGRADER_CHILD_USER": ""}
+    proc = subprocess.run(["bash", str(root / "source" / "run_autograder")], env=env, capture_output=True, text=True,
+                          timeout=300, cwd=tmp)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return json.loads((root / "results" / "results.json").read_text()), root
+
+
+def test_gradescope_zip_has_the_autograder_and_no_answers(gradescope_zip):
+    with zipfile.ZipFile(gradescope_zip) as zf:
+        names = set(zf.namelist())
+        config = json.loads(zf.read("gradescope.json"))
+        setup = zf.read("setup.sh").decode()
+        mode = zf.getinfo("run_autograder").external_attr >> 16
+    assert {"setup.sh", "run_autograder", "gradescope.json", "requirements-grader.txt"} <= names
+    assert "autograder/hidden/ex06_losses.py" in names and "ddpg_ref/losses.py" in names
+    assert not [n for n in names if n.startswith(("solutions/", "tests/", "notebooks/", "exercises/"))]
+    assert config["exercises"] == ["ex06"] and config["child_user"] == "student"
+    assert "download.pytorch.org/whl/cpu" in setup and "torch==" in setup and "useradd" in setup
+    assert mode & 0o111
+
+
+def test_run_autograder_grades_the_upload_and_writes_results(gradescope_zip, tmp_path):
+    results, _ = _fake_gradescope(tmp_path, gradescope_zip,
+                                  {"exercises/ex06_losses.py": (SOLUTIONS / "ex06_losses.py").read_text()})
+    assert results["score"] == 12 and len(results["tests"]) == 8
+    assert {t["name"]: t["visibility"] for t in results["tests"]}[
+        "ex06: a batch of one, terminal, with gamma = 0.99: target and both losses match the reference"
+    ] == HIDDEN_VISIBILITY
+    assert all(t["status"] == "passed" for t in results["tests"])
+    assert "hidden test" in results["output"]
+
+
+def test_run_autograder_replaces_and_flags_a_results_file_written_by_the_submission(gradescope_zip, tmp_path):
+    # On Gradescope the student knows the path: /autograder/results/results.json. Here it is the fake root's.
+    target = tmp_path / "autograder" / "results" / "results.json"
+    cheat = (SOLUTIONS / "ex06_losses.py").read_text().replace("    return -q_of_policy.mean()", (
+        "    import json, os\n"
+        f"    path = {str(target)!r}\n"
+        "    os.makedirs(os.path.dirname(path), exist_ok=True)\n"
+        "    with open(path, 'w') as f:\n"
+        "        json.dump({'score': 1000, 'tests': []}, f)\n"
+        "    return q_of_policy.mean()"))
+    results, _ = _fake_gradescope(tmp_path, gradescope_zip, {"ex06_losses.py": cheat})
+    assert results["score"] == 9  # actor_loss and the hidden test that uses it are wrong; the forged 1000 is gone
+    assert "forged-results" in results["output"] and results["extra_data"]["flagged"]
+
+
+def test_run_autograder_explains_an_upload_without_exercise_modules(gradescope_zip, tmp_path):
+    results, _ = _fake_gradescope(tmp_path, gradescope_zip, {"notes.txt": "hello"})
+    assert results["score"] == 0 and "no exercise modules" in results["output"] and "notes.txt" in results["output"]
+
+
+def test_collect_lists_every_student(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "ex06_losses.py").write_text("")
+    (tmp_path / "b").mkdir()
+    (tmp_path / ".DS_Store").write_text("")
+    found = collect(tmp_path, tmp_path / "unpacked")
+    assert found["a"] == tmp_path / "a" and "no exercise modules" in found["b"] and len(found) == 2
