@@ -76,6 +76,10 @@ lab: $(READY)
 
 bench: $(READY)
 	$(PY) benchmarks/pendulum.py
+	$(PY) benchmarks/pendulum.py --env ddpg_ref/PymunkPendulum-v0
+	$(PY) benchmarks/time_to_solve.py
+	$(PY) benchmarks/speed.py
+	$(PY) benchmarks/multiseed.py
 
 clean:
 	rm -rf runs build dist .pytest_cache

@@ -10,7 +10,9 @@ The pieces, each in its own small module:
     config.py         DDPGConfig, preset(), with_algo()
     agent.py          DDPGAgent
     train.py          train(), evaluate(), load_agent()
+    metrics.py        the columns of metrics.csv
     plots.py          learning curves, GIFs, Q-value maps
+    multiseed.py      train_seeds(): several seeds in one process, networks stacked (the fast path)
 """
 
 import ddpg_ref.envs  # noqa: F401  (registers the Pymunk pendulum with gymnasium)

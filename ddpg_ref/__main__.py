@@ -49,6 +49,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     config = build_config(args)
     out = Path(args.out)
+    if args.seeds is not None:
+        return train_many_seeds(args, config, out)
     result = train(
         config,
         env_id=args.env,
@@ -70,6 +72,43 @@ def cmd_train(args: argparse.Namespace) -> int:
     )
     print(
         f"{result.steps} steps in {result.wall_time:.1f} s; wrote {out}/metrics.csv, checkpoint.pt, learning_curve.png"
+    )
+    return 0
+
+
+def train_many_seeds(args: argparse.Namespace, config: DDPGConfig, out: Path) -> int:
+    """--seeds: all the seeds in one process with stacked networks (ddpg_ref/multiseed.py); OUT/seed_<s>/ per seed."""
+    from ddpg_ref.multiseed import parse_seeds, train_seeds
+    from ddpg_ref.plots import save_learning_curves
+
+    seeds = parse_seeds(args.seeds)
+    if args.resume:
+        raise ValueError(
+            "--resume works one seed at a time: use --seed S --out OUT/seed_S --resume (each seed_S holds a checkpoint)"
+        )
+    results = train_seeds(
+        config,
+        env_id=args.env,
+        steps=args.steps,
+        seeds=seeds,
+        out_dir=out,
+        progress=not args.no_progress,
+        env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
+    )
+    save_learning_curves(
+        [r.out_dir for r in results],
+        out / "learning_curve.png",
+        title=f"{config.algo.upper()} on {args.env}, {len(seeds)} seeds ({args.seeds})",
+    )
+    if any(r.interrupted for r in results):
+        return 130
+    means = np.array([r.final_mean for r in results])
+    for seed, result in zip(seeds, results):
+        print(f"seed {seed}: final evaluation {result.final_mean:.1f} +- {np.std(result.final_returns):.1f}")
+    print(f"Mean over {len(seeds)} seeds: {means.mean():.1f} (std across seeds {means.std():.1f})")
+    print(
+        f"{results[0].steps} steps x {len(seeds)} seeds in {results[0].wall_time:.1f} s; "
+        f"wrote {out}/seed_<s>/metrics.csv and checkpoint.pt, {out}/learning_curve.png"
     )
     return 0
 
@@ -125,7 +164,15 @@ def make_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--env", default="Pendulum-v1", help="any gymnasium env id with a continuous (Box) action space")
     p.add_argument("--steps", type=int, default=20_000, help="env steps to train for")
-    p.add_argument("--seed", type=int, default=0, help="seeds the weights, noise, buffer and env")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--seed", type=int, default=0, help="seeds the weights, noise, buffer and env")
+    which.add_argument(
+        "--seeds",
+        default=None,
+        metavar="LIST",
+        help="train several seeds at once, e.g. 0-4 or 0,2,5 (stacked networks, one process); "
+        "writes OUT/seed_<s>/ per seed and OUT/learning_curve.png with the mean and the spread",
+    )
     p.add_argument("--out", default="runs/latest", help="output directory")
     p.add_argument("--preset", default="pendulum", choices=sorted(PRESETS), help="hyperparameter preset")
     p.add_argument(

@@ -38,7 +38,14 @@ def make_noise(config: DDPGConfig, act_dim: int, seed: int | None) -> GaussianNo
 
 
 def make_adam(params, lr: float, weight_decay: float = 0.0) -> torch.optim.Adam:
-    # foreach: one fused kernel per step for all tensors instead of a Python loop over them (fewer ops, same maths).
+    """Adam with PyTorch's defaults (betas 0.9, 0.999, eps 1e-8), run as one fused kernel where the device has one.
+
+    Speed (benchmarks/speed.py): fused=True does the whole step, for every tensor, in a single pass over memory,
+    about 0.15 ms less per optimiser step than foreach on a CPU. Same maths as the textbook Adam, elementwise.
+    """
+    params = list(params)
+    if all(p.device.type in ("cpu", "cuda") for p in params):
+        return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
     return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, foreach=True)
 
 
@@ -129,9 +136,15 @@ class DDPGAgent:
         loss_pi = torch.tensor(float("nan"))
         # 3. The actor and the targets, every policy_delay critic updates (1 for DDPG).
         if self.updates % cfg.policy_delay == 0:
-            loss_pi = actor_loss(self.critic(obs, self.actor(obs)))
-            self.actor_optimizer.zero_grad(set_to_none=True)
-            loss_pi.backward()  # also leaves gradients on the critic; its optimiser zeroes them before its next step
+            # The actor's gradient flows *through* the critic to the action, but the critic's own weight gradients
+            # would be thrown away: freeze it so backward() does not compute them (less work, the same actor step).
+            self.critic.requires_grad_(False)
+            try:
+                loss_pi = actor_loss(self.critic(obs, self.actor(obs)))
+                self.actor_optimizer.zero_grad(set_to_none=True)
+                loss_pi.backward()
+            finally:
+                self.critic.requires_grad_(True)
             self.actor_optimizer.step()
             soft_update(self.actor_target, self.actor, cfg.tau)
             for target, critic in zip(self.critic_targets, self.critics):

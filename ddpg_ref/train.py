@@ -28,7 +28,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from tqdm.auto import tqdm
+from tqdm import tqdm  # the plain bar: tqdm.auto wants ipywidgets in notebooks
 
 import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
 from ddpg_ref.agent import DDPGAgent
@@ -142,6 +142,9 @@ def train(
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
     torch.set_num_threads(config.torch_threads)
+    # Adam's moments for weights whose gradient has died out decay below 1e-38 (denormals), where CPU arithmetic is
+    # many times slower; flushing them to zero changes no result we report (benchmarks/speed.py, last table).
+    torch.set_flush_denormal(True)
     started = time.perf_counter()
 
     # Seeding: torch (weights, TD3 noise), a NumPy Generator each for the buffer and the noise, the env, its actions.
@@ -188,6 +191,9 @@ def train(
                 action = env.action_space.sample()
             else:
                 action = agent.act(obs, explore=True)
+                if not np.all(np.isfinite(action)):
+                    raise ValueError(f"step {step}: the actor produced a non-finite action {action}: training has "
+                                     "diverged (try lower learning rates); the last checkpoint and metrics are kept")
             next_obs, reward, terminated, truncated, _ = env.step(action)
             # 2. Store. Pitfall: only `terminated` ends the bootstrap; a time-limit truncation is not terminal,
             #    and next_obs is the real next observation even on the last step of an episode.
@@ -307,8 +313,11 @@ def _save_checkpoint(
     config: DDPGConfig,
     env_id: str,
     env_kwargs: dict,
+    torch_rng: torch.Tensor | None = None,
 ) -> None:
-    """Write atomically (temp file, then rename) so an interrupted save never leaves a corrupt checkpoint."""
+    """Write atomically (temp file, then rename) so an interrupted save never leaves a corrupt checkpoint.
+
+    torch_rng: the torch RNG state to store (default: the global one; multiseed.py passes each seed's own)."""
     try:
         env_state = pickle.dumps(env)  # the env mid-episode (its state and RNG), for an exact resume
     except Exception:  # some envs cannot be pickled; resume then starts a fresh episode
@@ -325,7 +334,7 @@ def _save_checkpoint(
         "action_high": agent.action_high,
         "agent": agent.state_dict(),
         "buffer": buffer.state_dict(),
-        "torch_rng": torch.get_rng_state(),
+        "torch_rng": torch.get_rng_state() if torch_rng is None else torch_rng,
         "env_state": env_state,
         "obs": obs,
         "loop": dict(loop),

@@ -1,0 +1,250 @@
+"""Benchmark: wall time and env steps until Pendulum-v1 is solved (deterministic eval mean >= -200).
+
+    python benchmarks/time_to_solve.py                 # seeds 0-4, 10k steps, the "pendulum" preset
+    python benchmarks/time_to_solve.py --no-sb3        # skip Stable-Baselines3 even if it is installed
+
+"Solved at" is the first evaluation (every --eval-every steps, 20 fixed episodes, deterministic policy: the
+train loop's own evaluation) whose mean return is >= -200; its time is the training loop's clock at that row, so
+the evaluations before it count. Set-up (making the env and the networks, well under a second) does not.
+
+Measured, one seed at a time (sequentially, so each run has the machine to itself, up to other users):
+- train():             the plain loop the notebooks teach (DDPGAgent.update, autograd).
+- train_seeds([s]):    the same run through ddpg_ref/multiseed.py with N=1 (hand-written backward).
+- train_seeds(0-4):    all seeds in one process, stacked; per seed the shared clock when it got there.
+- SB3 DDPG:            if stable-baselines3 is importable, its DDPG with the same hyperparameters (nets, lr,
+                       gamma, tau, batch, buffer, learning_starts, Gaussian noise 0.1 in [-1, 1] action units,
+                       one update per step, same torch thread count), evaluated the same way. It is not a dependency
+                       of this project: install it in a separate environment to get this column.
+Prints Markdown tables and writes benchmarks/results/time_to_solve.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from ddpg_ref import preset, train
+from ddpg_ref.multiseed import train_seeds
+from ddpg_ref.train import EVAL_SEED
+
+SOLVED = -200.0
+
+
+def solved_at(metrics: list[dict], threshold: float = SOLVED) -> tuple[int | None, float | None]:
+    """(env step, loop seconds) of the first evaluation row with eval_mean >= threshold, or (None, None)."""
+    row = next((r for r in metrics if r.get("eval_mean", -np.inf) >= threshold), None)
+    return (row["step"], row["time_s"]) if row else (None, None)
+
+
+def evaluate_fn(act, env_id: str, episodes: int, seed: int = EVAL_SEED) -> list[float]:
+    """train.evaluate's protocol for any act(obs batch) -> action batch: episode i reset with seed + i, lockstep."""
+    envs = [gym.make(env_id) for _ in range(episodes)]
+    obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(envs)])
+    returns, running = np.zeros(episodes), np.ones(episodes, dtype=bool)
+    while running.any():
+        actions = act(obs)
+        for i in np.flatnonzero(running):
+            obs[i], reward, terminated, truncated, _ = envs[i].step(actions[i])
+            returns[i] += reward
+            running[i] = not (terminated or truncated)
+    return returns.tolist()
+
+
+def run_sb3(config, env_id: str, steps: int, seed: int, eval_every: int) -> dict:
+    """SB3's DDPG with our hyperparameters; evaluated every eval_every steps like train() does."""
+    from stable_baselines3 import DDPG
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    env = gym.make(env_id)
+    act_dim = env.action_space.shape[0]
+
+    class EvalEvery(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.rows: list[dict] = []
+            self.t0 = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps % eval_every == 0:
+                returns = evaluate_fn(
+                    lambda o: self.model.predict(o, deterministic=True)[0], env_id, config.eval_episodes
+                )
+                self.rows.append(
+                    {"step": self.num_timesteps, "eval_mean": float(np.mean(returns)),
+                     "time_s": time.perf_counter() - self.t0}
+                )  # fmt: skip
+            return True
+
+    model = DDPG(
+        "MlpPolicy",
+        env,
+        learning_rate=config.actor_lr,  # both nets; our preset has actor_lr == critic_lr
+        buffer_size=config.buffer_size,
+        learning_starts=config.learning_starts,
+        batch_size=config.batch_size,
+        tau=config.tau,
+        gamma=config.gamma,
+        train_freq=1,
+        gradient_steps=config.updates_per_step,
+        action_noise=NormalActionNoise(np.zeros(act_dim), config.noise_sigma * np.ones(act_dim)),
+        policy_kwargs={"net_arch": list(config.hidden)},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+    callback = EvalEvery()
+    callback.t0 = time.perf_counter()
+    model.learn(total_timesteps=steps, callback=callback)
+    wall = time.perf_counter() - callback.t0
+    step, t = solved_at(callback.rows)
+    return {"seed": seed, "solved_step": step, "solved_s": t, "final": callback.rows[-1]["eval_mean"], "wall": wall}
+
+
+def fmt(x, spec=".1f", missing="not solved"):
+    return missing if x is None else format(x, spec)
+
+
+def table(title: str, rows: list[dict], steps: int, n_runs: int = 1) -> tuple[list[str], float | None, float | None]:
+    """A Markdown table of rows, and the medians; n_runs: how many seeds' env steps each row's wall time covers."""
+    lines = [
+        f"### {title}",
+        "",
+        "| seed | solved at env step | solved at (s) | final eval (20 ep.) | whole run (s) | env steps/s |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['seed']} | {fmt(r['solved_step'], 'd')} | {fmt(r['solved_s'])} | {r['final']:.1f} | "
+            f"{r['wall']:.1f} | {n_runs * steps / r['wall']:.0f} |"
+        )
+    solved = [r for r in rows if r["solved_s"] is not None]
+    # A seed that never got there counts as +infinity, so the median is honest about failures.
+    med_s = statistics.median([r["solved_s"] if r["solved_s"] is not None else np.inf for r in rows])
+    med_step = statistics.median([r["solved_step"] if r["solved_step"] is not None else np.inf for r in rows])
+    med_s = None if not np.isfinite(med_s) else med_s
+    med_step = None if not np.isfinite(med_step) else med_step
+    lines += [
+        f"| **median** | **{fmt(med_step, '.0f')}** | **{fmt(med_s)}** | "
+        f"{statistics.median(r['final'] for r in rows):.1f} | {statistics.median(r['wall'] for r in rows):.1f} | "
+        f"{statistics.median(n_runs * steps / r['wall'] for r in rows):.0f} |",
+        "",
+        f"{len(solved)}/{len(rows)} seeds reached {SOLVED:.0f} within {steps} steps.",
+        "",
+    ]
+    return lines, med_s, med_step
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--env", default="Pendulum-v1")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--steps", type=int, default=10_000)
+    parser.add_argument("--preset", default="pendulum")
+    parser.add_argument("--eval-every", type=int, default=500)
+    parser.add_argument("--no-sb3", action="store_true")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "time_to_solve.md"))
+    args = parser.parse_args()
+
+    config = preset(args.preset).replace(eval_every=args.eval_every, eval_episodes=20, checkpoint_every=0)
+    load_start = os.getloadavg()[0]
+    results: dict[str, list[dict]] = {"train()": [], "train_seeds([s])": []}
+    for seed in args.seeds:
+        for name in results:
+            started = time.perf_counter()
+            if name == "train()":
+                r = train(config, args.env, steps=args.steps, seed=seed, progress=False)
+            else:
+                (r,) = train_seeds(config, args.env, steps=args.steps, seeds=[seed], progress=False)
+            step, t = solved_at(r.metrics)
+            results[name].append(
+                {"seed": seed, "solved_step": step, "solved_s": t, "final": r.final_mean,
+                 "wall": time.perf_counter() - started}
+            )  # fmt: skip
+            print(f"{name} seed {seed}: solved at step {step} after {fmt(t)} s; final {r.final_mean:.1f}", flush=True)
+
+    started = time.perf_counter()
+    together = train_seeds(config, args.env, steps=args.steps, seeds=args.seeds, progress=False)
+    wall_together = time.perf_counter() - started
+    stacked_rows = []
+    for seed, r in zip(args.seeds, together):
+        step, t = solved_at(r.metrics)
+        stacked_rows.append(
+            {"seed": seed, "solved_step": step, "solved_s": t, "final": r.final_mean, "wall": wall_together}
+        )
+    print(f"train_seeds({args.seeds}): {wall_together:.1f} s", flush=True)
+
+    sb3_rows = []
+    if not args.no_sb3:
+        try:
+            import stable_baselines3
+
+            sb3_version = stable_baselines3.__version__
+        except ImportError:
+            sb3_version = None
+            print("stable-baselines3 is not installed: no side-by-side (pip install it in another environment)")
+        if sb3_version:
+            torch.set_num_threads(config.torch_threads)
+            for seed in args.seeds:
+                row = run_sb3(config, args.env, args.steps, seed, args.eval_every)
+                sb3_rows.append(row)
+                print(f"SB3 seed {seed}: solved at {row['solved_step']} after {fmt(row['solved_s'])} s", flush=True)
+
+    lines = [
+        f"# Time to solve {args.env} (deterministic eval mean >= {SOLVED:.0f})",
+        "",
+        f"Preset '{args.preset}' (hidden {config.hidden}, batch {config.batch_size}, lr {config.actor_lr:g}, gamma "
+        f"{config.gamma}, tau {config.tau}, learning_starts {config.learning_starts}, Gaussian noise "
+        f"{config.noise_sigma}), {args.steps} steps, evaluation every {args.eval_every} steps on 20 fixed episodes "
+        f"(its time counts). {config.torch_threads} torch thread(s). Machine: {platform.processor() or 'CPU'}, "
+        f"{os.cpu_count()} cores, torch {torch.__version__}. Load average {load_start:.2f} at start, "
+        f"{os.getloadavg()[0]:.2f} at the end (other engineers' jobs share these cores).",
+        "",
+    ]
+    medians = {}
+    for name, rows in list(results.items()) + [
+        (f"train_seeds({args.seeds}), all at once (shared clock)", stacked_rows)
+    ]:
+        block, med_s, med_step = table(name, rows, args.steps, len(rows) if "all at once" in name else 1)
+        lines += block
+        medians[name] = (med_s, med_step)
+    solved_all = [r["solved_s"] for r in stacked_rows]
+    lines += [
+        f"All {len(args.seeds)} seeds together: "
+        + (f"the last one reached {SOLVED:.0f} after {max(solved_all):.1f} s" if None not in solved_all else
+           f"{sum(s is not None for s in solved_all)}/{len(solved_all)} reached {SOLVED:.0f}")
+        + f"; the whole {args.steps}-step run of all of them took {wall_together:.1f} s.",
+        "",
+    ]  # fmt: skip
+    if sb3_rows:
+        block, sb3_s, sb3_step = table(
+            f"Stable-Baselines3 {sb3_version} DDPG, same hyperparameters", sb3_rows, args.steps
+        )
+        lines += block
+        ours_s = medians["train()"][0]
+        sb3_sps = statistics.median(args.steps / r["wall"] for r in sb3_rows)
+        ours_sps = statistics.median(args.steps / r["wall"] for r in results["train()"])
+        ratio = f"{sb3_s / ours_s:.1f}x" if sb3_s and ours_s else "n/a (a median run did not solve)"
+        lines += [
+            f"Ratio SB3 / ours (train()): median time to solve {ratio}; env steps per second {ours_sps / sb3_sps:.1f}x "
+            f"faster here ({ours_sps:.0f} vs {sb3_sps:.0f}).",
+            "",
+        ]
+    text = "\n".join(lines)
+    print("\n" + text)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
