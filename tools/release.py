@@ -4,6 +4,7 @@
     python tools/release.py --out DIR        somewhere else (DIR/student/ and DIR/student.zip)
     python tools/release.py --verify DIR     only verify an existing bundle folder
     python tools/release.py --no-reference-results   skip training the reference runs of notebooks/reference_runs.json
+    python tools/release.py --reference-budget ci     train them on the notebooks' CI budget (tests; not to hand out)
 
 The bundle holds:
     notebooks/        the .ipynb files, without outputs (notebooks/src/ stays behind)
@@ -11,23 +12,30 @@ The bundle holds:
     autograder/       the grader and the PUBLIC tests only (autograder/hidden/ stays behind), with the fixtures of
                       autograder/fixtures/ and edition.json, which makes it compare with the fixtures
     ddpg_ref/         the student edition (autograder/edition.py): env, config, plots, Batch; no graded code
-    reference_results/  metrics.csv of the reference runs listed in notebooks/reference_runs.json, if that exists
+    reference_results/  <name>/metrics.csv and run.json of each reference run listed in notebooks/reference_runs.json,
+                      trained once with ddpg_ref (cached in build/reference_results/ by their settings and ddpg_ref's
+                      source); notebook 08 shows them where the bundle has no ddpg_ref.train
     environment.txt, README.md (tools/classroom/student_README.md), Makefile (tools/classroom/student_Makefile)
 
 Verification (also run by tests/test_classroom.py) fails the build if any file holds a solution marker or the
-text of a solution block, a hidden test, a withheld ddpg_ref module, an instructor-only folder, or notebook outputs.
+text of a solution block, a hidden test, a withheld ddpg_ref module, an instructor-only folder, notebook outputs, or
+anything in reference_results/ but metrics.csv and run.json (no checkpoints: they would hold the reference's weights).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
+import importlib.metadata
 import importlib.util
 import json
+import os
 import re
 import shutil
 import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
 
@@ -117,55 +125,170 @@ def notebooks_needing_full_reference(notebooks: Path) -> dict[str, list[str]]:
     """{notebook: [withheld things it uses]} for the bundle's README and the release log."""
     out = {}
     for path in sorted(notebooks.glob("*.ipynb")):
-        nb = json.loads(path.read_text())
-        code = "\n".join("".join(c.get("source", "")) for c in nb.get("cells", []) if c.get("cell_type") == "code")
+        code = _code_of(path)
         found = sorted({m.group(0) for m in NEEDS_FULL.finditer(code)})
         if found:
             out[path.stem] = found
     return out
 
 
-def _limitations(needs: dict[str, list[str]]) -> str:
+def _code_of(notebook: Path) -> str:
+    nb = json.loads(notebook.read_text())
+    return "\n".join("".join(c.get("source", "")) for c in nb.get("cells", []) if c.get("cell_type") == "code")
+
+
+def notebooks_with_fallback(notebooks: Path) -> set[str]:
+    """The notebooks that catch the ImportError of a withheld module and show reference_results/ instead."""
+    return {p.stem for p in notebooks.glob("*.ipynb")
+            if "except ImportError" in (code := _code_of(p)) and "reference_results" in code}
+
+
+def _limitations(needs: dict[str, list[str]], fallback: set[str] = frozenset()) -> str:
     if not needs:
         return ""
-    lines = ["## Notebook cells that need the full reference",
-             "",
-             "This bundle has none of the reference's implementations of what you write. A few notebook cells compare",
-             "your code with them directly: in this bundle they raise ImportError (or, where the notebook provides for",
-             "it, use the precomputed results in `reference_results/`). Everything else in these notebooks, and every",
-             "exercise and check, works:",
-             ""]
-    lines += [f"- `notebooks/{name}.ipynb`: {', '.join(f'`{x}`' for x in uses)}" for name, uses in needs.items()]
+    lines = ["## Notebook cells that compare with the full reference", "",
+             "This bundle has none of the reference's implementations of what you write. Everything in the notebooks",
+             "runs on your own code, except where a notebook compares your agent with the reference's:", ""]
+    for name, uses in needs.items():
+        what = ", ".join(f"`{x}`" for x in uses)
+        if name in fallback:
+            lines.append(f"- `notebooks/{name}.ipynb` trains the reference ({what}) only in the full course. Here it "
+                         "shows the reference's precomputed learning curve from `reference_results/` (it says so when "
+                         "it does), and skips, with a note, what needs the reference agent itself.")
+        else:
+            lines.append(f"- `notebooks/{name}.ipynb`: the cells that use {what} raise ImportError in this bundle.")
     return "\n".join(lines) + "\n"
 
 
-def reference_runs(dest: Path, cache: Path = ROOT / "build" / "reference_results") -> list[str]:
-    """Train each run of notebooks/reference_runs.json once (cached by its settings) and copy its metrics.csv."""
-    manifest = ROOT / "notebooks" / "reference_runs.json"
-    if not manifest.is_file():
+# ---- reference runs ------------------------------------------------------------------------------------------------
+# notebooks/reference_runs.json lists the reference training runs whose learning curves the notebooks show in the
+# bundle, where ddpg_ref's training loop is withheld. Each entry is what a notebook trains live in the full course at
+# its default budget:
+#     {"name": ..., "env": "Pendulum-v1", "steps": 6000, "seed": 0, "preset": "pendulum", "algo": "ddpg",
+#      "set": {config field: value, ...},         the config is with_algo(preset(preset), algo).replace(**set)
+#      "ci": {"steps": 400, "set": {...}}}        optional: what --reference-budget ci changes (the CI budget)
+# `make release` trains each entry once with ddpg_ref.train.train and ships reference_results/<name>/metrics.csv and
+# run.json (the settings, the full config, the budget): no weights, no code.
+
+MANIFEST = ROOT / "notebooks" / "reference_runs.json"
+REFERENCE_CACHE = ROOT / "build" / "reference_results"
+REFERENCE_BUDGETS = ("default", "ci")
+REFERENCE_FILES = ("metrics.csv", "run.json")  # all that reference_results/<name>/ may hold
+CI_REFERENCE = {"steps": 300, "set": {"learning_starts": 150, "eval_episodes": 2}}  # for entries without "ci"
+_RUN_KEYS = {"name", "env", "steps", "seed", "preset", "algo", "set", "ci"}
+_TRAIN = """\
+import json, sys
+from ddpg_ref.config import DDPGConfig
+from ddpg_ref.train import train
+spec = json.loads(sys.argv[1])
+result = train(DDPGConfig.from_dict(spec["config"]), env_id=spec["env"], steps=spec["steps"], seed=spec["seed"],
+               out_dir=spec["out"], progress=False)
+print(f"{spec['name']}: {result.steps} steps in {result.wall_time:.1f} s, final evaluation {result.final_mean:.1f}")
+"""
+
+
+def load_manifest(path: Path = MANIFEST) -> list[dict]:
+    """The entries of notebooks/reference_runs.json ([] if there is none), checked."""
+    if not path.is_file():
         return []
-    runs = json.loads(manifest.read_text())
-    done = []
+    runs = json.loads(path.read_text())
+    if not isinstance(runs, list):
+        raise ValueError(f"{path}: expected a list of runs")
+    names = set()
     for run in runs:
-        key = hashlib.sha256(json.dumps(run, sort_keys=True).encode()).hexdigest()[:12]
-        out = cache / f"{run['name']}-{key}"
-        if not (out / "metrics.csv").is_file():
-            cmd = [sys.executable, "-m", "ddpg_ref", "train", "--env", run.get("env", "Pendulum-v1"),
-                   "--steps", str(run.get("steps", 10_000)), "--seed", str(run.get("seed", 0)), "--out", str(out),
-                   "--preset", run.get("preset", "pendulum"), "--algo", run.get("algo", "ddpg")]
-            for k, v in run.get("set", {}).items():
-                cmd += ["--set", f"{k}={v}"]
-            subprocess.run(cmd, check=True, cwd=ROOT)
+        unknown = set(run) - _RUN_KEYS
+        if unknown or "name" not in run or not re.fullmatch(r"[A-Za-z0-9_.-]+", str(run["name"])):
+            raise ValueError(f"{path}: bad entry {run!r} (keys: {', '.join(sorted(_RUN_KEYS))}; a plain name)")
+        if run["name"] in names:
+            raise ValueError(f"{path}: the name {run['name']!r} is used twice")
+        names.add(run["name"])
+    return runs
+
+
+def resolve_run(run: dict, budget: str = "default") -> dict:
+    """The settings of one run at a budget: name, env, steps, seed, preset, algo, set, budget, config (a dict)."""
+    from ddpg_ref.config import preset, with_algo
+
+    if budget not in REFERENCE_BUDGETS:
+        raise ValueError(f"unknown reference budget {budget!r}; valid: {', '.join(REFERENCE_BUDGETS)}")
+    out = {"name": run["name"], "env": run.get("env", "Pendulum-v1"), "steps": int(run.get("steps", 10_000)),
+           "seed": int(run.get("seed", 0)), "preset": run.get("preset", "pendulum"), "algo": run.get("algo", "ddpg"),
+           "set": dict(run.get("set", {}))}
+    if budget == "ci":
+        ci = run.get("ci", CI_REFERENCE)
+        out["steps"] = int(ci.get("steps", out["steps"]))
+        out["set"].update(ci.get("set", {}))
+    config = with_algo(preset(out["preset"]), out["algo"]).replace(**out["set"])
+    out["budget"] = budget
+    out["config"] = json.loads(json.dumps(config.to_dict()))  # as JSON has it (tuples become lists)
+    return out
+
+
+def _reference_source_hash() -> str:
+    """A hash of ddpg_ref's source and the torch version: a cached run is retrained when either changes."""
+    digest = hashlib.sha256()
+    for path in sorted((ROOT / "ddpg_ref").rglob("*.py")):
+        if "__pycache__" not in path.parts:
+            digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    with contextlib.suppress(importlib.metadata.PackageNotFoundError):
+        digest.update(importlib.metadata.version("torch").encode())
+    return digest.hexdigest()
+
+
+def run_key(settings: dict, source_hash: str | None = None) -> str:
+    """The cache key of a resolved run: its settings, ddpg_ref's source and the torch version."""
+    text = json.dumps(settings, sort_keys=True) + (source_hash if source_hash is not None else _reference_source_hash())
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def train_reference_run(settings: dict, cache: Path = REFERENCE_CACHE, echo=print) -> Path:
+    """cache/<name>/<key>/ holding metrics.csv and run.json of the run; trained (in a subprocess) only if missing."""
+    key = run_key(settings)
+    folder = cache / settings["name"] / key
+    if (folder / "metrics.csv").is_file() and (folder / "run.json").is_file():
+        echo(f"release: reference run {settings['name']} ({settings['budget']} budget): cached in {folder}")
+        return folder
+    scratch = cache / settings["name"] / f".training-{key}"
+    shutil.rmtree(scratch, ignore_errors=True)
+    scratch.mkdir(parents=True)
+    started = time.perf_counter()
+    echo(f"release: training reference run {settings['name']} ({settings['budget']} budget, "
+         f"{settings['steps']} steps on {settings['env']}) ...")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AUTOGRADER_")}
+    proc = subprocess.run([sys.executable, "-c", _TRAIN, json.dumps({**settings, "out": str(scratch)})],
+                          cwd=ROOT, env=env, capture_output=True, text=True)
+    if proc.returncode != 0:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise RuntimeError(f"training the reference run {settings['name']} failed:\n{proc.stdout}{proc.stderr[-3000:]}")
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(scratch / "metrics.csv", folder / "metrics.csv")  # only the metrics: no checkpoint, no weights
+    (folder / "run.json").write_text(json.dumps({**settings, "key": key}, indent=1, sort_keys=True) + "\n")
+    shutil.rmtree(scratch, ignore_errors=True)
+    echo(f"release: {proc.stdout.strip()} ({time.perf_counter() - started:.0f} s with start-up)")
+    return folder
+
+
+def reference_runs(dest: Path, budget: str = "default", cache: Path = REFERENCE_CACHE, manifest: Path = MANIFEST,
+                   echo=print) -> list[str]:
+    """Train (or reuse) each run of the manifest and copy its metrics.csv and run.json to dest/reference_results/."""
+    done = []
+    for run in load_manifest(manifest):
+        folder = train_reference_run(resolve_run(run, budget), cache, echo)
         target = dest / "reference_results" / run["name"]
         target.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(out / "metrics.csv", target / "metrics.csv")
-        (target / "run.json").write_text(json.dumps(run, indent=1, sort_keys=True) + "\n")
+        for name in REFERENCE_FILES:
+            shutil.copy2(folder / name, target / name)
         done.append(run["name"])
     return done
 
 
-def build(out: Path, train_reference_runs: bool = True) -> Path:
-    """Write the bundle to out/student/ (replacing it). Returns that folder."""
+def build(out: Path, train_reference_runs: bool = True, reference_budget: str = "default",
+          reference_cache: Path = REFERENCE_CACHE) -> Path:
+    """Write the bundle to out/student/ (replacing it). Returns that folder.
+
+    train_reference_runs: train (or take from reference_cache) the runs of notebooks/reference_runs.json and ship
+    their metrics in reference_results/; reference_budget "ci" trains them on the notebooks' CI budget (for tests).
+    """
     bundle = out / "student"
     if bundle.exists():
         shutil.rmtree(bundle)
@@ -184,20 +307,23 @@ def build(out: Path, train_reference_runs: bool = True) -> Path:
     edition.build(ROOT / "ddpg_ref", bundle / "ddpg_ref")
     names = _copy_notebooks(bundle / "notebooks")
     _environment(bundle)
-    runs = reference_runs(bundle) if train_reference_runs else []
+    runs = reference_runs(bundle, reference_budget, reference_cache) if train_reference_runs else []
     needs = notebooks_needing_full_reference(bundle / "notebooks")
+    fallback = notebooks_with_fallback(bundle / "notebooks")
     readme = (TEMPLATES / "student_README.md").read_text()
     everything = load_tests().values()
     hidden = sum(t.points for t in everything if t.hidden)
     readme = readme.replace("__EXERCISES__", _exercise_table()).replace("__TORCH__", _torch_pin())
     readme = readme.replace("__HIDDEN__", f"{hidden:g} of the {sum(t.points for t in everything):g} points")
-    readme = readme.replace("__LIMITATIONS__", _limitations(needs)).rstrip() + "\n"
+    readme = readme.replace("__LIMITATIONS__", _limitations(needs, fallback)).rstrip() + "\n"
     (bundle / "README.md").write_text(readme)
     shutil.copy2(TEMPLATES / "student_Makefile", bundle / "Makefile")
     print(f"release: {len(names)} notebooks, {len(plan.texts)} exercise files, "
           f"{sum(1 for t in load_tests().values() if not t.hidden)} public tests, {len(runs)} reference runs")
     for name, uses in needs.items():
-        print(f"release: note: notebooks/{name}.ipynb uses {', '.join(uses)}, which the bundle does not have")
+        instead = (" (it falls back to reference_results/)" if runs else " (and there are no reference_results/)"
+                   ) if name in fallback else ""
+        print(f"release: note: notebooks/{name}.ipynb uses {', '.join(uses)}, which the bundle does not have{instead}")
     return bundle
 
 
@@ -292,6 +418,11 @@ def verify(bundle: Path) -> list[str]:
         for test_id in json.loads(path.read_text()).get("tests", {}):
             if test_id not in public:
                 problems.append(f"autograder/fixtures/{path.name}: has a fixture for {test_id}, not a public test")
+    results = bundle / "reference_results"
+    for path in sorted(results.rglob("*")) if results.is_dir() else []:
+        rel = path.relative_to(bundle).as_posix()
+        if path.is_file() and (path.name not in REFERENCE_FILES or len(path.relative_to(results).parts) != 2):
+            problems.append(f"{rel}: reference_results/<run>/ may hold only {' and '.join(REFERENCE_FILES)}")
     edition_file = bundle / "autograder" / "edition.json"
     if not edition_file.is_file() or json.loads(edition_file.read_text()).get("edition") != "student":
         problems.append("autograder/edition.json is missing: the bundle's grader would not use the fixtures")
@@ -305,11 +436,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-zip", action="store_true", help="do not write the zip")
     parser.add_argument("--no-reference-results", action="store_true",
                         help="do not train the runs of notebooks/reference_runs.json")
+    parser.add_argument("--reference-budget", choices=REFERENCE_BUDGETS, default="default",
+                        help="train the reference runs at the notebooks' default budget (what students get) or at "
+                             "their CI budget (a few hundred steps, for tests); default: default")
+    parser.add_argument("--reference-cache", type=Path, default=REFERENCE_CACHE,
+                        help="where trained reference runs are kept (default build/reference_results/)")
     args = parser.parse_args(argv)
     if args.verify:
         problems = verify(args.verify)
     else:
-        bundle = build(args.out, train_reference_runs=not args.no_reference_results)
+        bundle = build(args.out, train_reference_runs=not args.no_reference_results,
+                       reference_budget=args.reference_budget, reference_cache=args.reference_cache)
         problems = verify(bundle)
         if not problems and not args.no_zip:
             path = zip_bundle(bundle, args.out / "student.zip")

@@ -4,6 +4,7 @@
     python tools/run_notebooks.py 03 07_ddpg --budget ci           two of them, with the small CI budget
     python tools/run_notebooks.py --against blank --budget ci      against freshly generated blank exercises
     python tools/run_notebooks.py --out build/notebooks --html     keep the executed .ipynb and an .html of each
+    python tools/run_notebooks.py --bundle dist/student --budget ci   inside a student bundle (tools/release.py)
 
 The copy is a temporary directory holding notebooks/ (the .ipynb files), autograder/, and exercises/, which is:
 
@@ -13,6 +14,13 @@ The copy is a temporary directory holding notebooks/ (the .ipynb files), autogra
                           starts from): the only errors allowed are NotImplementedError from exercise code
 
 so `from exercises import ...` in a notebook imports what is being tested; ddpg_ref is the installed package.
+
+With --bundle DIR the copy is of a student bundle instead (notebooks/, exercises/, autograder/, the student edition
+of ddpg_ref, reference_results/), with exercises/ as --against says (solutions: solutions/ copied over the bundle's
+blank files; exercises: the bundle's own; blank: generated afresh), and each kernel runs `python -S` with only
+site-packages on its path: the course's editable install of the full ddpg_ref is invisible to it, as on a
+student's machine, and the bundle's ddpg_ref is the one imported (a run fails if another one was).
+
 `--budget ci` injects the notebook's CI overrides (its metadata ddpg_course.ci_parameters, written in the source as
 a ```python ci block) as a cell right after the cell tagged "parameters", as papermill does.
 
@@ -23,8 +31,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import shutil
+import site
 import subprocess
 import sys
 import tempfile
@@ -44,13 +54,24 @@ NO_EXERCISE_CODE = ("00_welcome",)
 # Run after the notebook's own cells (and removed again before the notebook is saved): prints the score of every
 # report that a check("exNN") cell returned, so the tests can insist on full marks against the solutions.
 SCORE_MARKER = "autograder-score:"
+DDPG_REF_MARKER = "ddpg-ref:"  # and which ddpg_ref the kernel imports (null if none)
 SCORE_PROBE = (
     "import json as _json\n"
     "_reports = {id(v): v for v in [*globals().values(), *globals().get('Out', {}).values()]\n"
     "            if type(v).__name__ == 'GradeReport'}\n"
     f"print('{SCORE_MARKER}' + _json.dumps([{{'exercises': r.exercises(), 'score': r.score,\n"
     "                                         'max_score': r.max_score} for r in _reports.values()]))\n"
+    "try:\n"
+    "    import ddpg_ref as _ref\n"
+    "    _ref = {'file': _ref.__file__, 'edition': getattr(_ref, 'EDITION', 'full')}\n"
+    "except ImportError:\n"
+    "    _ref = None\n"
+    f"print('{DDPG_REF_MARKER}' + _json.dumps(_ref))\n"
 )
+BUNDLE_KERNEL = "ddpg-course-bundle"  # the kernelspec of --bundle runs: python -S, site-packages on PYTHONPATH
+# What `site` gives an interactive Python besides the paths and the .pth files (help(), exit(), ...), then the kernel.
+KERNEL_BOOT = ("import runpy, site; site.setquit(); site.setcopyright(); site.sethelper(); "
+               "runpy.run_module('ipykernel_launcher', run_name='__main__', alter_sys=True)")
 
 
 @dataclass
@@ -79,15 +100,16 @@ class Outcome:
     failure: str | None = None  # why the notebook failed; None when it passed
     scores: list[dict] = field(default_factory=list)  # what its check cells reported (see SCORE_MARKER)
     executed: str | None = None  # path of the executed .ipynb, if kept
+    ddpg_ref: dict | None = None  # the ddpg_ref it imported: {"file": path (relative to the copy if inside), "edition"}
 
     @property
     def ok(self) -> bool:
         return self.failure is None
 
 
-def notebook_names(selected: list[str] | None = None) -> list[str]:
+def notebook_names(selected: list[str] | None = None, folder: Path = NOTEBOOKS) -> list[str]:
     """The notebooks' names (stems), all of them or those matching `selected` (a name or its number prefix)."""
-    names = sorted(p.stem for p in NOTEBOOKS.glob("*.ipynb"))
+    names = sorted(p.stem for p in Path(folder).glob("*.ipynb"))
     if not selected:
         return names
     picked, unknown = [], []
@@ -102,9 +124,23 @@ def notebook_names(selected: list[str] | None = None) -> list[str]:
     return picked
 
 
-def prepare(workdir: Path, against: str) -> None:
-    """Fill `workdir` with notebooks/, autograder/ and exercises/ (per `against`)."""
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+def prepare(workdir: Path, against: str, bundle: Path | None = None) -> None:
+    """Fill `workdir` with notebooks/, autograder/ and exercises/ (per `against`); from a student bundle if given."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".ipynb_checkpoints")
+    if bundle is not None:
+        if not (Path(bundle) / "notebooks").is_dir() or not (Path(bundle) / "ddpg_ref").is_dir():
+            raise ValueError(f"{bundle} is not a student bundle (no notebooks/ or ddpg_ref/)")
+        shutil.copytree(bundle, workdir, ignore=ignore, dirs_exist_ok=True)
+        if against == "solutions":  # the solutions dropped into the bundle's exercises/, as a student would
+            for path in (ROOT / "solutions").glob("ex*.py"):
+                shutil.copy2(path, workdir / "exercises" / path.name)
+        elif against == "blank":
+            shutil.rmtree(workdir / "exercises")
+            _blank_exercises(workdir / "exercises")
+        elif against != "exercises":
+            raise ValueError(f"against must be solutions, exercises or blank, got {against!r}")
+        write_bundle_kernel(workdir / ".kernels")
+        return
     (workdir / "notebooks").mkdir(parents=True)
     for nb in NOTEBOOKS.glob("*.ipynb"):
         shutil.copy2(nb, workdir / "notebooks" / nb.name)
@@ -116,15 +152,36 @@ def prepare(workdir: Path, against: str) -> None:
     elif against == "exercises":
         shutil.copytree(ROOT / "exercises", workdir / "exercises", ignore=ignore)
     elif against == "blank":
-        made = subprocess.run(
-            [sys.executable, str(ROOT / "tools" / "make_exercises.py"), "--force",
-             "--solutions", str(ROOT / "solutions"), "--exercises", str(workdir / "exercises")],
-            capture_output=True, text=True,
-        )
-        if made.returncode != 0:
-            raise RuntimeError(f"make_exercises.py failed:\n{made.stdout}{made.stderr}")
+        _blank_exercises(workdir / "exercises")
     else:
         raise ValueError(f"against must be solutions, exercises or blank, got {against!r}")
+
+
+def _blank_exercises(folder: Path) -> None:
+    made = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "make_exercises.py"), "--force",
+         "--solutions", str(ROOT / "solutions"), "--exercises", str(folder)],
+        capture_output=True, text=True,
+    )
+    if made.returncode != 0:
+        raise RuntimeError(f"make_exercises.py failed:\n{made.stdout}{made.stderr}")
+
+
+def write_bundle_kernel(kernels: Path) -> Path:
+    """A kernelspec (in kernels/BUNDLE_KERNEL/) for this Python run as a student's would be for the bundle: `-S`, so
+    no .pth file of site-packages runs (the course's editable install of ddpg_ref is one), with site-packages itself
+    on PYTHONPATH (the packages of environment.txt) and site's builtins (help, exit) put back. Returns the folder to
+    give a KernelSpecManager."""
+    spec = {
+        "argv": [sys.executable, "-S", "-c", KERNEL_BOOT, "-f", "{connection_file}"],
+        "display_name": "Python 3 (student bundle, no editable ddpg_ref)",
+        "language": "python",
+        "env": {"PYTHONPATH": os.pathsep.join(site.getsitepackages()), "PYTHONNOUSERSITE": "1",
+                "PYTHONDONTWRITEBYTECODE": "1"},
+    }
+    (kernels / BUNDLE_KERNEL).mkdir(parents=True, exist_ok=True)
+    (kernels / BUNDLE_KERNEL / "kernel.json").write_text(json.dumps(spec, indent=1) + "\n")
+    return kernels
 
 
 def inject_ci_parameters(nb: nbformat.NotebookNode) -> bool:
@@ -152,18 +209,22 @@ def collect(nb: nbformat.NotebookNode) -> list[CellError]:
     return errors
 
 
-def read_scores(probe: nbformat.NotebookNode) -> list[dict]:
-    """The scores the score probe printed (see SCORE_PROBE)."""
+def read_scores(probe: nbformat.NotebookNode, marker: str = SCORE_MARKER):
+    """The scores the score probe printed (see SCORE_PROBE), or what it printed after another marker."""
     for out in probe.get("outputs", []):
         if out.output_type == "stream" and out.name == "stdout":
             for line in out.text.splitlines():
-                if line.startswith(SCORE_MARKER):
-                    return json.loads(line[len(SCORE_MARKER):])
-    return []
+                if line.startswith(marker):
+                    return json.loads(line[len(marker):])
+    return [] if marker == SCORE_MARKER else None
 
 
-def execute(name: str, against: str, budget: str, workdir: str, out: str | None, html: bool, timeout: int) -> Outcome:
-    """Run one notebook of the prepared `workdir`; write the executed copy (and HTML) to `out` if given."""
+def execute(name: str, against: str, budget: str, workdir: str, out: str | None, html: bool, timeout: int,
+            bundle: bool = False) -> Outcome:
+    """Run one notebook of the prepared `workdir`; write the executed copy (and HTML) to `out` if given.
+
+    bundle: `workdir` is a copy of a student bundle (see prepare): run the kernel of write_bundle_kernel, and fail
+    if the notebook imported a ddpg_ref from anywhere but the copy's own ddpg_ref/."""
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
 
@@ -174,15 +235,22 @@ def execute(name: str, against: str, budget: str, workdir: str, out: str | None,
         inject_ci_parameters(nb)
     probe = nbformat.v4.new_code_cell(SCORE_PROBE)
     nb.cells.append(probe)
+    km = None
+    if bundle:
+        from jupyter_client import AsyncKernelManager
+        from jupyter_client.kernelspec import KernelSpecManager
+
+        specs = KernelSpecManager(kernel_dirs=[str(Path(workdir) / ".kernels")], ensure_native_kernel=False)
+        km = AsyncKernelManager(kernel_name=BUNDLE_KERNEL, kernel_spec_manager=specs)
     client = NotebookClient(
-        nb, timeout=timeout, kernel_name="python3", allow_errors=against != "solutions",
-        resources={"metadata": {"path": str(folder)}},
+        nb, km=km, timeout=timeout, kernel_name=BUNDLE_KERNEL if bundle else "python3",
+        allow_errors=against != "solutions", resources={"metadata": {"path": str(folder)}},
         extra_arguments=["--IPKernelApp.log_level=ERROR"],  # no "running over TCP" warning from every kernel
     )
     started = time.perf_counter()
     stopped = None
     try:
-        client.execute()
+        client.execute(cleanup_kc=True)  # shut the kernel down afterwards, also when we made its manager
     except CellExecutionError as e:  # only against the solutions: the first failing cell stops the run
         stopped = e
     except CellTimeoutError as e:
@@ -192,7 +260,16 @@ def execute(name: str, against: str, budget: str, workdir: str, out: str | None,
     outcome.seconds = time.perf_counter() - started
     nb.cells.remove(probe)
     outcome.scores = read_scores(probe)
+    outcome.ddpg_ref = read_scores(probe, DDPG_REF_MARKER)
     outcome.errors = collect(nb)
+    if bundle and outcome.ddpg_ref and outcome.failure is None:
+        imported, own = outcome.ddpg_ref.get("file"), (Path(workdir) / "ddpg_ref").resolve()
+        inside = imported is not None and Path(imported).resolve().is_relative_to(own)
+        if inside:
+            outcome.ddpg_ref["file"] = Path(imported).resolve().relative_to(Path(workdir).resolve()).as_posix()
+        if not inside or outcome.ddpg_ref.get("edition") != "student":
+            outcome.failure = (f"the notebook imported ddpg_ref from {imported} ({outcome.ddpg_ref.get('edition')} "
+                               f"edition), not the bundle's own student edition")
     strict = against == "solutions" or name in NO_EXERCISE_CODE
     unexpected = [e for e in outcome.errors if strict or e.ename != ALLOWED_ERROR]
     if outcome.failure is None and unexpected:
@@ -237,13 +314,18 @@ def run(
     timeout: int = 600,
     keep: bool = False,
     echo=print,
+    bundle: str | Path | None = None,
 ) -> list[Outcome]:
-    """Run the notebooks, `jobs` at a time, and return one Outcome each, in the order of `names`."""
-    names = notebook_names(names)
-    workdir = Path(tempfile.mkdtemp(prefix=f"ddpg-notebooks-{against}-"))
+    """Run the notebooks, `jobs` at a time, and return one Outcome each, in the order of `names`.
+
+    bundle: run them in a copy of this student bundle (see prepare and execute) instead of the repository's."""
+    names = notebook_names(names, Path(bundle) / "notebooks" if bundle else NOTEBOOKS)
+    where = "bundle-" if bundle else ""
+    workdir = Path(tempfile.mkdtemp(prefix=f"ddpg-notebooks-{where}{against}-"))
     try:
-        prepare(workdir, against)
-        args = [(n, against, budget, str(workdir), str(out) if out else None, html, timeout) for n in names]
+        prepare(workdir, against, Path(bundle) if bundle else None)
+        args = [(n, against, budget, str(workdir), str(out) if out else None, html, timeout, bundle is not None)
+                for n in names]
         outcomes: list[Outcome] = []
         if jobs > 1 and len(names) > 1:
             # Threads are enough: each notebook runs in its own kernel process; this one only passes messages.
@@ -266,7 +348,9 @@ def run(
 def _line(o: Outcome) -> str:
     nie = sum(e.ename == ALLOWED_ERROR for e in o.errors)
     note = f", {nie} {ALLOWED_ERROR}" if nie else ""
-    return f"{o.name:<24} {'ok' if o.ok else 'FAILED':<7} {o.seconds:6.1f} s  ({o.against}, {o.budget} budget{note})"
+    where = ", in the bundle" if o.ddpg_ref and o.ddpg_ref.get("edition") == "student" else ""
+    return (f"{o.name:<24} {'ok' if o.ok else 'FAILED':<7} {o.seconds:6.1f} s  "
+            f"({o.against}, {o.budget} budget{where}{note})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -278,6 +362,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--html", action="store_true", help="also write an HTML page of each executed notebook")
     parser.add_argument("--jobs", type=int, default=1, help="notebooks run side by side (default 1)")
     parser.add_argument("--timeout", type=int, default=600, help="seconds a single cell may run (default 600)")
+    parser.add_argument("--bundle", type=Path, metavar="DIR",
+                        help="run the notebooks inside (a copy of) this student bundle, e.g. dist/student")
     parser.add_argument("--keep", action="store_true", help="keep the temporary copy (to debug a notebook)")
     parser.add_argument("--json", type=Path, help="write the outcomes as JSON to this file")
     args = parser.parse_args(argv)
@@ -285,7 +371,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--html needs --out")
 
     started = time.perf_counter()
-    outcomes = run(args.names, args.against, args.budget, args.out, args.html, args.jobs, args.timeout, args.keep)
+    outcomes = run(args.names, args.against, args.budget, args.out, args.html, args.jobs, args.timeout, args.keep,
+                   bundle=args.bundle)
     total = time.perf_counter() - started
     failed = [o for o in outcomes if not o.ok]
     print(f"{len(outcomes) - len(failed)} of {len(outcomes)} notebooks ok in {total:.1f} s")

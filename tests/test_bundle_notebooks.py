@@ -1,0 +1,177 @@
+"""The notebooks inside the student bundle, where ddpg_ref is the student edition (no networks, targets, train, ...).
+
+One bundle is built with tools/release.py, its reference runs (notebooks/reference_runs.json) trained on the CI
+budget into a temporary cache. tools/run_notebooks.py --bundle then runs every notebook in a copy of it on the CI
+budget, with a kernel that cannot see the course's editable install of ddpg_ref (`python -S`, site-packages on
+PYTHONPATH): against the solutions dropped into the bundle's exercises/ (every cell runs, every check gives full
+marks, and the ddpg_ref imported is the bundle's own), and against the bundle's blank exercises (only
+NotImplementedError). About a minute and a half on 2 cores.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from ddpg_ref import preset
+from ddpg_ref.plots import read_metrics
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.notebooks
+
+
+def _tool(name: str):
+    spec = importlib.util.spec_from_file_location(f"bundle_tool_{name}", ROOT / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses need their module registered
+    spec.loader.exec_module(module)
+    return module
+
+
+release = _tool("release")
+runner = _tool("run_notebooks")
+NOTEBOOKS = runner.notebook_names()
+WITHHELD_IN_NOTEBOOKS = ("04_target_networks", "06_losses", "08_td3", "09_debugging")  # they used withheld modules
+
+
+@pytest.fixture(scope="module")
+def dist(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("dist")
+
+
+@pytest.fixture(scope="module")
+def bundle(dist) -> Path:
+    """A student bundle (no zip) whose reference runs are trained on the CI budget."""
+    return release.build(dist, reference_budget="ci", reference_cache=dist / "reference_cache")
+
+
+def _run(bundle: Path, out: Path, against: str, names=None) -> dict:
+    ran = runner.run(names, against=against, budget="ci", out=out, jobs=2, timeout=300, bundle=bundle,
+                     echo=lambda line: print(line, file=sys.stderr))
+    return {o.name: o for o in ran}
+
+
+@pytest.fixture(scope="module")
+def solved(bundle, tmp_path_factory) -> tuple[dict, Path]:
+    out = tmp_path_factory.mktemp("bundle-notebooks-solved")
+    return _run(bundle, out, "solutions"), out
+
+
+@pytest.fixture(scope="module")
+def blank(bundle, tmp_path_factory) -> dict:
+    return _run(bundle, tmp_path_factory.mktemp("bundle-notebooks-blank"), "exercises", list(WITHHELD_IN_NOTEBOOKS))
+
+
+def _stdout(path: Path) -> str:
+    nb = nbformat.read(path, as_version=4)
+    return "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                   if o.output_type == "stream")
+
+
+# ---- the reference runs and the manifest ---------------------------------------------------------------------------
+
+
+def test_the_bundle_ships_the_reference_metrics_and_nothing_else(bundle, dist):
+    assert release.verify(bundle) == []
+    runs = release.load_manifest()
+    assert [r["name"] for r in runs] == ["08_ddpg_pendulum"]
+    files = sorted(p.relative_to(bundle).as_posix() for p in (bundle / "reference_results").rglob("*") if p.is_file())
+    assert files == [f"reference_results/{r['name']}/{f}" for r in runs for f in sorted(release.REFERENCE_FILES)]
+    settings = json.loads((bundle / "reference_results" / "08_ddpg_pendulum" / "run.json").read_text())
+    assert settings["budget"] == "ci" and settings["steps"] == release.resolve_run(runs[0], "ci")["steps"]
+    metrics = read_metrics(bundle / "reference_results" / "08_ddpg_pendulum")
+    assert metrics["step"][-1] == settings["steps"] and (metrics["eval_mean"] == metrics["eval_mean"]).any()
+    # a checkpoint (the reference's weights) in reference_results/ is refused
+    bad = dist / "bad-bundle"
+    shutil.copytree(bundle, bad)
+    (bad / "reference_results" / "08_ddpg_pendulum" / "checkpoint.pt").write_bytes(b"weights")
+    assert any("checkpoint.pt" in p for p in release.verify(bad))
+    # the README says how notebook 08 copes
+    readme = (bundle / "README.md").read_text()
+    assert "08_td3" in readme and "reference_results/" in readme
+    assert not any(f"notebooks/{name}.ipynb" in readme for name in ("04_target_networks", "06_losses", "09_debugging"))
+
+
+def test_reference_runs_are_cached_by_their_settings(bundle, dist, tmp_path):
+    said = []
+    assert release.reference_runs(tmp_path, "ci", dist / "reference_cache", echo=said.append) == ["08_ddpg_pendulum"]
+    assert len(said) == 1 and "cached" in said[0]
+    entry = release.load_manifest()[0]
+    default, ci = release.resolve_run(entry), release.resolve_run(entry, "ci")
+    assert release.run_key(default, "x") != release.run_key(ci, "x") != release.run_key(ci, "y")
+    assert release.run_key({**default, "seed": 1}, "x") != release.run_key(default, "x")
+
+
+def _parameters(name: str) -> tuple[dict, dict, str]:
+    """(defaults, CI budget, code) of a notebook: its parameters cell run, with and without its CI overrides."""
+    nb = nbformat.read(ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
+    cell = next(c for c in nb.cells if "parameters" in c.metadata.get("tags", []))
+    defaults, ci = {}, {}
+    exec(cell.source, defaults)
+    exec(cell.source + "\n" + nb.metadata[runner.METADATA_KEY]["ci_parameters"], ci)
+    code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    return defaults, ci, code
+
+
+def test_the_manifest_is_what_notebook_08_trains_live():
+    """reference_runs.json's entry is 08's live ddpg_ref.train call, at the default budget and at the CI budget."""
+    defaults, ci, code = _parameters("08_td3")
+    # how 08 builds the reference's run (if these lines change, the manifest must follow them)
+    assert 'config = preset("pendulum", learning_starts=LEARNING_STARTS)' in code
+    assert "reference_config = config.replace(eval_every=1000, eval_episodes=EVAL_EPISODES, checkpoint_every=0)" in code
+    assert 'reference_train(reference_config, env_id="Pendulum-v1", steps=TRAIN_STEPS, seed=SEED' in code
+    assert 'REFERENCE_RUN = "08_ddpg_pendulum"' in code
+    entry = next(r for r in release.load_manifest() if r["name"] == "08_ddpg_pendulum")
+    for budget, p in (("default", defaults), ("ci", ci)):
+        run = release.resolve_run(entry, budget)
+        live = preset("pendulum", learning_starts=p["LEARNING_STARTS"]).replace(
+            eval_every=1000, eval_episodes=p["EVAL_EPISODES"], checkpoint_every=0)
+        assert (run["env"], run["steps"], run["seed"]) == ("Pendulum-v1", p["TRAIN_STEPS"], p["SEED"]), budget
+        assert run["config"] == json.loads(json.dumps(live.to_dict())), budget
+
+
+# ---- the notebooks in the bundle -----------------------------------------------------------------------------------
+
+
+def test_the_bundle_kernel_cannot_see_the_course_ddpg_ref(tmp_path):
+    """The kernels of --bundle runs find no ddpg_ref at all unless the bundle's root is on their path."""
+    spec = json.loads((runner.write_bundle_kernel(tmp_path / "kernels") / runner.BUNDLE_KERNEL / "kernel.json")
+                      .read_text())
+    code = "import importlib.util, torch, gymnasium, pymunk; print(importlib.util.find_spec('ddpg_ref'))"
+    proc = subprocess.run([*spec["argv"][:2], "-c", code], cwd=tmp_path, env=spec["env"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "None"
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_runs_in_the_bundle_against_the_solutions(solved, name):
+    outcome = solved[0][name]
+    assert outcome.ok, f"{name}: {outcome.failure}"
+    assert outcome.ddpg_ref == {"file": "ddpg_ref/__init__.py", "edition": "student"}, outcome.ddpg_ref
+    if name != "00_welcome":
+        assert outcome.scores and all(s["score"] == s["max_score"] > 0 for s in outcome.scores), outcome.scores
+
+
+def test_08_shows_the_precomputed_reference_curve_in_the_bundle(solved):
+    text = _stdout(solved[1] / "08_td3.ipynb")
+    assert "ddpg_ref.train is not in the student bundle" in text
+    assert "PRECOMPUTED reference curve from reference_results/08_ddpg_pendulum/metrics.csv" in text
+    assert "It was trained with the same settings as this notebook's runs." in text
+    assert "ddpg_ref DDPG  precomputed   final evaluation" in text
+    assert "No ddpg_ref DDPG panel" in text  # the Q-versus-return of the reference agent is skipped
+
+
+@pytest.mark.parametrize("name", WITHHELD_IN_NOTEBOOKS)
+def test_blank_exercises_in_the_bundle_raise_only_not_implemented(blank, name):
+    outcome = blank[name]
+    assert outcome.ok, f"{name}: {outcome.failure}"
+    assert any(e.ename == runner.ALLOWED_ERROR for e in outcome.errors), f"{name} never calls exercise code"
+    assert outcome.ddpg_ref == {"file": "ddpg_ref/__init__.py", "edition": "student"}
