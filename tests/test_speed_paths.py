@@ -8,30 +8,11 @@
 import numpy as np
 import torch
 
+from benchmarks.speed import textbook_update  # the update as it was before the speed work, one copy
 from ddpg_ref import DDPGAgent, ReplayBuffer, preset
-from ddpg_ref.losses import actor_loss, critic_loss, td_target
 from ddpg_ref.multiseed import mlp_backward, mlp_forward
-from ddpg_ref.targets import soft_update
 
 CONFIG = preset("pendulum", hidden=(32, 32), batch_size=32, critic_weight_decay=1e-2)
-
-
-def textbook_update(agent: DDPGAgent, batch) -> None:
-    """The update before the speed work: plain autograd, the critic not frozen in the actor step."""
-    cfg = agent.config
-    obs, actions, rewards, next_obs, terminated = batch
-    with torch.no_grad():
-        y = td_target(rewards, terminated, agent.critic_targets[0](next_obs, agent.actor_target(next_obs)), cfg.gamma)
-    loss_q = critic_loss(agent.critic(obs, actions), y)
-    agent.critic_optimizer.zero_grad(set_to_none=True)
-    loss_q.backward()
-    agent.critic_optimizer.step()
-    loss_pi = actor_loss(agent.critic(obs, agent.actor(obs)))
-    agent.actor_optimizer.zero_grad(set_to_none=True)
-    loss_pi.backward()
-    agent.actor_optimizer.step()
-    soft_update(agent.actor_target, agent.actor, cfg.tau)
-    soft_update(agent.critic_targets[0], agent.critic, cfg.tau)
 
 
 def test_fast_agent_update_computes_the_textbook_update():
