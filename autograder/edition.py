@@ -1,16 +1,22 @@
 """The student edition of ddpg_ref: the course's environment, config and plots, without the answers.
 
 The student bundle, and every grading process that runs student code, get this edition instead of the full
-package. It ships what the notebooks and the exercises need that is not an exercise (the Pymunk pendulum, DDPGConfig
-and its presets, the plots, the Batch NamedTuple) and none of ddpg_ref's implementations of graded functions:
+package. It ships what the notebooks and the exercises need that is not an exercise (the env
+"ddpg_ref/PymunkPendulum-v0", DDPGConfig and its presets, the plots, the Batch NamedTuple) and none of ddpg_ref's
+implementations of graded functions:
 
     withheld: buffer.ReplayBuffer (ex02), networks (ex03), targets (ex04), noise (ex05), losses (ex06),
               agent and train (ex07, ex08), multiseed, the training command line
+    replaced: envs/pendulum.py, whose Pymunk simulation is the answer to ex01, by autograder/student_pendulum.py:
+              an env with the same interface that runs the student's own PendulumMDP (exercises/ex01_mdp.py), with
+              gymnasium's Pendulum-v1 equations standing in (and a warning) until ex01 is written; the drawing
+              (envs/drawing.py) ships as it is
 
 A withheld module is replaced by a stub whose import raises ImportError saying which exercise writes it, so a
 notebook can `try: import ddpg_ref.train` and fall back to the precomputed reference results.
 
     build(source_dir, dest_dir) -> the list of shipped modules; EditionError if a shipped module imports a withheld one
+                                   or the result still holds the reference's simulation (see env_problems)
 """
 
 from __future__ import annotations
@@ -37,17 +43,23 @@ WITHHELD = {
 }
 WITHHELD_NAMES = {"ReplayBuffer": "exercise 2 (exercises/ex02_replay_buffer.py)"}
 MARKER = "STUDENT_EDITION"
+# Shipped files written over with another source: the reference's env steps the Pymunk simulation of ex01.
+REPLACED = {"envs/pendulum.py": Path(__file__).resolve().with_name("student_pendulum.py")}
+# What gives away the reference's simulation in a shipped file: Pymunk itself, or a Space being stepped.
+_SIMULATION = re.compile(r"^\s*(import|from)\s+pymunk\b|\bspace\.step\(", re.MULTILINE)
 
 _INIT = '''"""ddpg_ref, student edition: the course's environment, config and plots, without the reference's answers.
 
-This copy ships the Pymunk pendulum (ddpg_ref.envs, registered as "ddpg_ref/PymunkPendulum-v0"), DDPGConfig and its
-presets (ddpg_ref.config), the plots (ddpg_ref.plots) and the Batch NamedTuple (ddpg_ref.buffer). The reference's
-replay buffer, networks, noise, target updates, losses, agent and training loop are what the exercises ask you to
-write, so they are not here: importing one raises ImportError saying which exercise it is. Reference learning
-curves, where a notebook compares with them, are in reference_results/ at the top of the bundle.
+This copy ships the env "ddpg_ref/PymunkPendulum-v0" (ddpg_ref.envs), which runs YOUR pendulum of exercise 1
+(exercises/ex01_mdp.py's PendulumMDP; gymnasium's Pendulum-v1 equations stand in, with a warning, until you have
+written it), DDPGConfig and its presets (ddpg_ref.config), the plots (ddpg_ref.plots) and the Batch NamedTuple
+(ddpg_ref.buffer). The reference's pendulum simulation, replay buffer, networks, noise, target updates, losses, agent
+and training loop are what the exercises ask you to write, so they are not here: importing a withheld module raises
+ImportError saying which exercise it is. Reference learning curves, where a notebook compares with them, are in
+reference_results/ at the top of the bundle.
 """
 
-import ddpg_ref.envs  # noqa: F401  (registers the Pymunk pendulum with gymnasium)
+import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0 with gymnasium)
 from ddpg_ref.buffer import Batch
 from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
 
@@ -163,6 +175,9 @@ def build(source: Path, dest: Path) -> list[str]:
         if package.is_dir():
             files = sorted(p for p in package.rglob("*.py") if "__pycache__" not in p.parts)
             shutil.copytree(package, dest / top, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            for rel, replacement in REPLACED.items():
+                if rel.startswith(f"{top}/"):
+                    (dest / rel).write_text(replacement.read_text())
         elif module.is_file():
             files = [module]
             if top in PARTIAL and MARKER not in module.read_text()[:200]:
@@ -186,7 +201,26 @@ def build(source: Path, dest: Path) -> list[str]:
     (dest / "__init__.py").write_text(_INIT.format(withheld=withheld, version=version))
     for name, what in WITHHELD.items():
         (dest / f"{name}.py").write_text(_STUB.format(name=name, what=what))
+    problems = env_problems(dest)
+    if problems:
+        raise EditionError("the student edition would ship the reference's pendulum simulation: " + "; ".join(problems))
     return shipped
+
+
+def env_problems(directory: Path) -> list[str]:
+    """Why the student edition at `directory` still holds the reference's env (empty if it does not): its
+    envs/pendulum.py must be autograder/student_pendulum.py (marked with MARKER), and no module may use Pymunk."""
+    directory = Path(directory)
+    problems = []
+    for rel in REPLACED:
+        path = directory / rel
+        if not path.is_file() or not path.read_text().startswith(f"# {MARKER}"):
+            problems.append(f"ddpg_ref/{rel} is not the student edition's (autograder/student_pendulum.py)")
+    for path in sorted(directory.rglob("*.py")):
+        if "__pycache__" not in path.parts and _SIMULATION.search(path.read_text()):
+            problems.append(f"ddpg_ref/{path.relative_to(directory).as_posix()} simulates the pendulum with Pymunk "
+                            "(the answer to exercise 1)")
+    return problems
 
 
 def is_student_edition(directory: Path) -> bool:

@@ -105,6 +105,10 @@ def test_bundle_has_no_answers(bundle):
     for module in ("networks", "targets", "noise", "losses", "agent", "train"):
         assert "raise ImportError" in (bundle / "ddpg_ref" / f"{module}.py").read_text()
     assert "class ReplayBuffer" not in (bundle / "ddpg_ref" / "buffer.py").read_text()
+    # the env runs the student's own ex01 (autograder/student_pendulum.py), not the reference's Pymunk simulation
+    env = (bundle / "ddpg_ref" / "envs" / "pendulum.py").read_text()
+    assert env == (ROOT / "autograder" / "student_pendulum.py").read_text()
+    assert not [p for p in (bundle / "ddpg_ref").rglob("*.py") if "space.step(" in p.read_text()]
     hidden = {t.id for t in load_tests().values() if t.hidden}
     fixture_ids = {i for p in (bundle / "autograder/fixtures").glob("*.json")
                    for i in json.loads(p.read_text())["tests"]}
@@ -123,6 +127,7 @@ def test_verify_catches_what_must_not_ship(bundle, tmp_path):
     shutil.copy(SOLUTIONS / "ex06_losses.py", bad / "exercises" / "ex06_losses.py")
     (bad / "autograder" / "hidden").mkdir()
     shutil.copy(ROOT / "ddpg_ref" / "losses.py", bad / "ddpg_ref" / "losses.py")
+    shutil.copy(ROOT / "ddpg_ref" / "envs" / "pendulum.py", bad / "ddpg_ref" / "envs" / "pendulum.py")
     nb = next((bad / "notebooks").glob("*.ipynb"))
     data = json.loads(nb.read_text())
     next(c for c in data["cells"] if c["cell_type"] == "code")["outputs"] = [{"output_type": "stream", "name": "stdout",
@@ -133,6 +138,8 @@ def test_verify_catches_what_must_not_ship(bundle, tmp_path):
     assert "contains the solution block of solutions/ex06_losses.py" in problems
     assert "autograder/hidden/ is instructor-only" in problems
     assert "ddpg_ref/losses.py is a withheld module" in problems and "defines td_target" in problems
+    assert "ddpg_ref/envs/pendulum.py is not the student edition's" in problems
+    assert "ddpg_ref/envs/pendulum.py simulates the pendulum with Pymunk" in problems
     assert f"notebooks/{nb.name}: has outputs" in problems
 
 

@@ -11,15 +11,17 @@ The bundle holds:
     exercises/        generated afresh from solutions/ (tools/make_exercises.py): every answer is a placeholder
     autograder/       the grader and the PUBLIC tests only (autograder/hidden/ stays behind), with the fixtures of
                       autograder/fixtures/ and edition.json, which makes it compare with the fixtures
-    ddpg_ref/         the student edition (autograder/edition.py): env, config, plots, Batch; no graded code
+    ddpg_ref/         the student edition (autograder/edition.py): env, config, plots, Batch; no graded code (its
+                      env, autograder/student_pendulum.py, runs the student's own ex01 pendulum)
     reference_results/  <name>/metrics.csv and run.json of each reference run listed in notebooks/reference_runs.json,
                       trained once with ddpg_ref (cached in build/reference_results/ by their settings and ddpg_ref's
                       source); notebook 08 shows them where the bundle has no ddpg_ref.train
     environment.txt, README.md (tools/classroom/student_README.md), Makefile (tools/classroom/student_Makefile)
 
 Verification (also run by tests/test_classroom.py) fails the build if any file holds a solution marker or the
-text of a solution block, a hidden test, a withheld ddpg_ref module, an instructor-only folder, notebook outputs, or
-anything in reference_results/ but metrics.csv and run.json (no checkpoints: they would hold the reference's weights).
+text of a solution block, a hidden test, a withheld ddpg_ref module, the reference's pendulum simulation (ddpg_ref's
+envs/pendulum.py must be the student edition's), an instructor-only folder, notebook outputs, or anything in
+reference_results/ but metrics.csv and run.json (no checkpoints: they would hold the reference's weights).
 """
 
 from __future__ import annotations
@@ -408,6 +410,8 @@ def verify(bundle: Path) -> list[str]:
         path = ref / f"{module}.py"
         if path.exists() and "raise ImportError" not in path.read_text():
             problems.append(f"ddpg_ref/{module}.py is a withheld module, but it is not a stub")
+    if ref.is_dir():  # the env must be autograder/student_pendulum.py, not the reference's simulation (ex01's answer)
+        problems.extend(edition.env_problems(ref))
     withheld_names = set(edition.WITHHELD_NAMES) | set(edition._REFERENCE_NAMES)
     for path in ref.rglob("*.py"):
         for match in re.finditer(r"^(?:class|def) (\w+)", path.read_text(), re.MULTILINE):

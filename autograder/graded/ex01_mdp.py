@@ -8,12 +8,11 @@ import gymnasium as gym
 import numpy as np
 import pymunk
 
-import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
 from autograder import checks as C
 from autograder.registry import graded
 
 EX = "ex01"
-ENV_ID = "ddpg_ref/PymunkPendulum-v0"
+ROLLOUT_ENV_ID = "Pendulum-v1"  # test_rollout's env (see there)
 
 
 def _ref_env(**kwargs):
@@ -281,8 +280,11 @@ def _policy(obs):
         hint="obs, _ = env.reset(seed=seed); then loop: obs, r, terminated, truncated, _ = env.step(policy(obs)); "
              "append r; stop when terminated or truncated (or after max_steps).")
 class test_rollout:
+    # On gymnasium's Pendulum-v1, not ddpg_ref/PymunkPendulum-v0: rollout works with any env, and in the student
+    # edition that env runs the student's own PendulumMDP (autograder/student_pendulum.py): this test would then
+    # depend on their step.
     def reference():
-        env = gym.make(ENV_ID)
+        env = gym.make(ROLLOUT_ENV_ID)
         rewards = []
         obs, _ = env.reset(seed=3)
         done = False
@@ -293,8 +295,8 @@ class test_rollout:
         return {}, np.asarray(rewards)
 
     def run(m, given):
-        full = m.rollout(gym.make(ENV_ID), _policy, seed=3)
-        short = m.rollout(gym.make(ENV_ID), _policy, seed=3, max_steps=10)
+        full = m.rollout(gym.make(ROLLOUT_ENV_ID), _policy, seed=3)
+        short = m.rollout(gym.make(ROLLOUT_ENV_ID), _policy, seed=3, max_steps=10)
         return {"full": C.seen(full), "short": C.seen(short)}
 
     def judge(got, given, expected):
