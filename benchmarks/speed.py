@@ -144,7 +144,9 @@ def make_variants(hidden, batch, compile_too: bool) -> dict:
         ),
         "+ critic frozen in the actor step": lambda i: a1.update(batches[i % 16]),
         "+ fused Adam = DDPGAgent.update (train())": lambda i: a2.update(batches[i % 16]),
-        "StackedDDPG, N=1: hand-written backward (--seeds)": lambda i: stacked.update(stacked_batches[i % 16]),
+        "StackedDDPG, N=1: hand-written backward, flat storage, direct fused Adam (--seeds)": (
+            lambda i: stacked.update(stacked_batches[i % 16])
+        ),
     }
     if compile_too:
         a3 = agent()

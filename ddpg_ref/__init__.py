@@ -2,6 +2,7 @@
 
 The pieces, each in its own small module:
     envs/pendulum.py  PymunkPendulumEnv ("ddpg_ref/PymunkPendulum-v0")
+    envs/drawing.py   draw_pendulum(): a frame of the rod and its torque
     buffer.py         ReplayBuffer, Batch
     networks.py       Actor, Critic
     noise.py          GaussianNoise, OrnsteinUhlenbeckNoise

@@ -26,6 +26,7 @@ Shapes: obs (N, B, obs_dim), actions (N, B, act_dim), rewards / terminated / Q (
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,7 +36,7 @@ import torch
 from torch import nn
 from tqdm import tqdm  # the plain bar: tqdm.auto wants ipywidgets in notebooks
 
-from ddpg_ref.agent import DDPGAgent, make_adam
+from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import Batch, ReplayBuffer
 from ddpg_ref.config import DDPGConfig, preset
 from ddpg_ref.train import (
@@ -72,25 +73,73 @@ def parse_seeds(text: str) -> list[int]:
 # On these small networks autograd's bookkeeping costs more than the arithmetic; by hand the update does only the
 # matmuls and elementwise ops it needs, into preallocated gradient buffers. tests/test_multiseed.py checks it
 # against DDPGAgent.update (autograd) on the same batches.
+#
+# Each network's stacked parameters (and their gradients and Adam moments) are views into one flat tensor, so Adam
+# is one fused kernel call per optimiser and a soft update one lerp per network group, whatever the layer count.
 
 
-def stack_parameters(modules: Sequence[nn.Module]) -> list[torch.Tensor]:
-    """The parameters of N modules of one architecture, stacked: one tensor (N, *p.shape) per parameter."""
-    per_module = [list(m.parameters()) for m in modules]
-    return [torch.stack([p.detach() for p in ps]) for ps in zip(*per_module)]
+def flat_views(flat: torch.Tensor, n: int, shapes: Sequence[torch.Size]) -> list[torch.Tensor]:
+    """Views (n, *shape) into the 1-D tensor `flat`, one contiguous block per shape, in order."""
+    views, start = [], 0
+    for shape in shapes:
+        size = n * math.prod(shape)
+        views.append(flat[start : start + size].view(n, *shape))
+        start += size
+    return views
+
+
+def stack_flat(networks: Sequence[Sequence[nn.Module]]) -> tuple[torch.Tensor, list[list[torch.Tensor]]]:
+    """The parameters of several networks, each given as N modules of one architecture, stacked in one flat tensor.
+
+    networks[k] holds N modules (one per seed). Returns the flat tensor and, per network k, one view (N, *p.shape)
+    per parameter p, in the module's parameter order: [W1 (N, out, in), b1 (N, out), W2, b2, ...].
+    """
+    shapes = [[p.shape for p in modules[0].parameters()] for modules in networks]
+    n = len(networks[0])
+    total = sum(n * math.prod(shape) for group in shapes for shape in group)
+    flat = torch.empty(total, device=next(networks[0][0].parameters()).device)
+    views, start = [], 0
+    for modules, group in zip(networks, shapes):
+        size = sum(n * math.prod(shape) for shape in group)
+        views.append(flat_views(flat[start : start + size], n, group))
+        start += size
+        for view, per_seed in zip(views[-1], zip(*(m.parameters() for m in modules))):
+            view.copy_(torch.stack([p.detach() for p in per_seed]))
+    return flat, views
+
+
+class FlatAdam:
+    """torch.optim.Adam (PyTorch's defaults: betas 0.9, 0.999, eps 1e-8; L2 weight decay) over one flat tensor.
+
+    step() is a single call of the fused kernel torch.optim.Adam(fused=True) itself runs, without the optimiser's
+    per-step Python bookkeeping (about 0.1 ms, as much as the arithmetic here). Adam is elementwise, so one Adam over
+    N seeds' stacked parameters is N independent Adams. The gradient is read from `grad`, a tensor like `param`.
+    """
+
+    def __init__(self, param: torch.Tensor, grad: torch.Tensor, lr: float, weight_decay: float = 0.0):
+        self.param, self.grad, self.lr, self.weight_decay = param, grad, lr, weight_decay
+        self.exp_avg, self.exp_avg_sq = torch.zeros_like(param), torch.zeros_like(param)
+        self.steps = torch.zeros((), device=param.device)  # a float tensor, as the fused kernel wants it
+
+    def step(self) -> None:
+        self.steps += 1
+        torch._fused_adam_(
+            [self.param], [self.grad], [self.exp_avg], [self.exp_avg_sq], [], [self.steps],
+            lr=self.lr, beta1=0.9, beta2=0.999, weight_decay=self.weight_decay, eps=1e-8, amsgrad=False, maximize=False,
+        )  # fmt: skip
 
 
 def mlp_forward(params: Sequence[torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """networks.mlp (Linear, ReLU, ..., Linear) for N weight sets at once.
 
-    params: [W1 (N, out, in), b1 (N, out), W2, b2, ...] as stack_parameters gives them; x (N, B, in).
+    params: [W1 (N, out, in), b1 (N, out), W2, b2, ...]; x (N, B, in).
     Returns the output (N, B, out) and the input of every layer [x, h1, h2, ...], which mlp_backward needs.
     """
     inputs = []
     for i in range(len(params) // 2):
         weight, bias = params[2 * i], params[2 * i + 1]
         inputs.append(x)
-        x = torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))  # per seed: x @ W.T + b, like nn.Linear
+        x = torch.bmm(x, weight.transpose(1, 2)).add_(bias.unsqueeze(1))  # per seed: x @ W.T + b, like nn.Linear
         if i < len(params) // 2 - 1:
             x = x.relu_()
     return x, inputs
@@ -116,7 +165,10 @@ def mlp_backward(
             torch.sum(d, dim=1, out=grads[2 * i + 1])  # dL/db, (N, out)
         if i > 0:
             # Through the Linear (d @ W) and the ReLU before it: the gradient passes where its output was > 0.
-            d = torch.ops.aten.threshold_backward(torch.bmm(d, weight), x, 0)
+            # For a layer with one output (the critic's last) d @ W is an outer product: a broadcast multiply is
+            # one pass over memory where a (B, 1) @ (1, H) matmul costs several times more. In place: no new buffer.
+            through_linear = d * weight if weight.shape[1] == 1 else torch.bmm(d, weight)
+            d = torch.ops.aten.threshold_backward.grad_input(through_linear, x, 0, grad_input=through_linear)
         elif input_columns is not None:
             return torch.bmm(d, weight[:, :, input_columns])
     return None
@@ -138,28 +190,35 @@ class StackedDDPG:
                 raise ValueError("StackedDDPG: all agents must share one config and one env's sizes")
         self.n, self.device, self.updates = len(agents), first.device, first.updates
         self.obs_dim, self.act_dim = first.obs_dim, first.act_dim
-        self.actor = stack_parameters([a.actor for a in agents])
-        self.actor_target = stack_parameters([a.actor_target for a in agents])
         n_critics = len(first.critics)
-        self.critics = [stack_parameters([a.critics[k] for a in agents]) for k in range(n_critics)]
-        self.critic_targets = [stack_parameters([a.critic_targets[k] for a in agents]) for k in range(n_critics)]
+        critics = [[a.critics[k] for a in agents] for k in range(n_critics)]
+        critic_targets = [[a.critic_targets[k] for a in agents] for k in range(n_critics)]
+        # Online and target parameters: per network a list of views [W1, b1, ...], all of a group in one flat tensor.
+        self._actor_flat, (self.actor,) = stack_flat([[a.actor for a in agents]])
+        self._actor_target_flat, (self.actor_target,) = stack_flat([[a.actor_target for a in agents]])
+        self._critics_flat, self.critics = stack_flat(critics)
+        self._critic_targets_flat, self.critic_targets = stack_flat(critic_targets)
+        # The gradients: the same layout, written by mlp_backward, read by the optimisers.
+        self._actor_grad = torch.zeros_like(self._actor_flat)
+        self._critics_grad = torch.zeros_like(self._critics_flat)
+        self.actor_grads = flat_views(self._actor_grad, self.n, [p.shape[1:] for p in self.actor])
+        shapes = [p.shape[1:] for critic in self.critics for p in critic]
+        grads = flat_views(self._critics_grad, self.n, shapes)
+        self.critic_grads = [grads[k * len(c) : (k + 1) * len(c)] for k, c in enumerate(self.critics)]
+        # The same optimiser as each agent's (agent.make_adam), over the flat tensors.
+        self.actor_optimizer = FlatAdam(self._actor_flat, self._actor_grad, config.actor_lr)
+        self.critic_optimizer = FlatAdam(
+            self._critics_flat, self._critics_grad, config.critic_lr, config.critic_weight_decay
+        )
         self.action_scale = torch.stack([a.actor.action_scale for a in agents]).unsqueeze(1)  # (N, 1, act_dim)
         self.action_bias = torch.stack([a.actor.action_bias for a in agents]).unsqueeze(1)
         self._low = torch.stack([a._low for a in agents]).unsqueeze(1)
         self._high = torch.stack([a._high for a in agents]).unsqueeze(1)
-        # The gradients are written into these buffers, where the optimisers read them (p.grad).
-        for p in self.actor + [p for c in self.critics for p in c]:
-            p.grad = torch.zeros_like(p)
-        # The same optimiser as each agent's (agent.make_adam), over the stacked tensors.
-        self.actor_optimizer = make_adam(self.actor, config.actor_lr)
-        self.critic_optimizer = make_adam(
-            [p for c in self.critics for p in c], config.critic_lr, config.critic_weight_decay
-        )
         self.generators = list(generators) if generators is not None else None
 
     def policy(self, params: Sequence[torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
         """Actor.forward for N seeds: obs (N, B, obs_dim) -> actions (N, B, act_dim) inside the bounds."""
-        return self.action_scale * torch.tanh(mlp_forward(params, obs)[0]) + self.action_bias
+        return torch.addcmul(self.action_bias, self.action_scale, torch.tanh(mlp_forward(params, obs)[0]))
 
     @staticmethod
     def q_value(params: Sequence[torch.Tensor], obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -191,17 +250,17 @@ class StackedDDPG:
         next_q = self.q_value(self.critic_targets[0], next_obs, next_actions)
         for target in self.critic_targets[1:]:  # TD3: clipped double Q
             next_q = torch.min(next_q, self.q_value(target, next_obs, next_actions))
-        y = rewards + cfg.gamma * (1.0 - terminated) * next_q
+        y = torch.addcmul(rewards, 1.0 - terminated, next_q, value=cfg.gamma)
         # 2. The critic(s): L = mean_B (Q(s, a) - y)^2 per seed, so dL/dQ = 2 (Q - y) / B.
         obs_actions = torch.cat([obs, actions], dim=-1)
-        loss_q, mean_q = torch.zeros(self.n, device=self.device), None
-        for critic in self.critics:
+        loss_q, mean_q = 0.0, None
+        for critic, grads in zip(self.critics, self.critic_grads):
             q, inputs = mlp_forward(critic, obs_actions)
             td_error = q.squeeze(-1) - y
             if mean_q is None:
                 mean_q = q.mean(dim=(1, 2))
-            loss_q = loss_q + (td_error * td_error).mean(dim=1)
-            mlp_backward(critic, inputs, td_error.mul_(2.0 / n_batch).unsqueeze(-1), [p.grad for p in critic])
+            loss_q = loss_q + td_error.square().mean(dim=1)
+            mlp_backward(critic, inputs, td_error.mul_(2.0 / n_batch).unsqueeze(-1), grads)
         self.critic_optimizer.step()
         self.updates += 1
         loss_pi = torch.full((self.n,), float("nan"), device=self.device)
@@ -210,18 +269,17 @@ class StackedDDPG:
         if self.updates % cfg.policy_delay == 0:
             u, actor_inputs = mlp_forward(self.actor, obs)
             tanh_u = torch.tanh(u)
-            pi = self.action_scale * tanh_u + self.action_bias
+            pi = torch.addcmul(self.action_bias, self.action_scale, tanh_u)
             q_pi, critic_inputs = mlp_forward(self.critics[0], torch.cat([obs, pi], dim=-1))
             loss_pi = -q_pi.mean(dim=(1, 2))
             grad_q = torch.full_like(q_pi, -1.0 / n_batch)
             grad_a = mlp_backward(self.critics[0], critic_inputs, grad_q, None, slice(self.obs_dim, None))
-            grad_u = grad_a * self.action_scale * (1 - tanh_u * tanh_u)
-            mlp_backward(self.actor, actor_inputs, grad_u, [p.grad for p in self.actor])
+            grad_u = grad_a.mul_(self.action_scale).mul_(1.0 - tanh_u.square_())
+            mlp_backward(self.actor, actor_inputs, grad_u, self.actor_grads)
             self.actor_optimizer.step()
-            # soft_update on stacked tensors: target <- tau * online + (1 - tau) * target
-            torch._foreach_lerp_(self.actor_target, self.actor, cfg.tau)
-            for target, critic in zip(self.critic_targets, self.critics):
-                torch._foreach_lerp_(target, critic, cfg.tau)
+            # soft_update, on all of a group's stacked parameters at once: target <- tau * online + (1 - tau) * target
+            self._actor_target_flat.lerp_(self._actor_flat, cfg.tau)
+            self._critic_targets_flat.lerp_(self._critics_flat, cfg.tau)
         return {"critic_loss": loss_q, "actor_loss": loss_pi, "mean_q": mean_q}
 
     @torch.no_grad()
@@ -233,16 +291,17 @@ class StackedDDPG:
             for module, stacked in pairs:
                 for p, s in zip(module.parameters(), stacked):
                     p.copy_(s[i])
-            optimizers = [
-                (self.actor_optimizer, agent.actor_optimizer),
-                (self.critic_optimizer, agent.critic_optimizer),
-            ]
-            for mine, theirs in optimizers:
-                state = mine.state_dict()["state"]
-                per_seed = {
-                    j: {k: (v.clone() if k == "step" else v[i].clone()) for k, v in s.items()} for j, s in state.items()
-                }
-                theirs.load_state_dict({"state": per_seed, "param_groups": theirs.state_dict()["param_groups"]})
+            for mine, theirs in [(self.actor_optimizer, agent.actor_optimizer),
+                                 (self.critic_optimizer, agent.critic_optimizer)]:  # fmt: skip
+                params = [p for group in theirs.param_groups for p in group["params"]]
+                shapes = [p.shape for p in params]
+                moments = [flat_views(m, self.n, shapes) for m in (mine.exp_avg, mine.exp_avg_sq)]
+                state = {
+                    j: {"step": mine.steps.clone(), "exp_avg": moments[0][j][i].clone(),
+                        "exp_avg_sq": moments[1][j][i].clone()}
+                    for j in range(len(params))
+                }  # fmt: skip
+                theirs.load_state_dict({"state": state, "param_groups": theirs.state_dict()["param_groups"]})
             agent.updates = self.updates
 
 

@@ -11,8 +11,7 @@ import torch
 
 from ddpg_ref import Batch, DDPGAgent, ReplayBuffer, load_agent, preset, train, with_algo
 from ddpg_ref.__main__ import main as cli
-from ddpg_ref.agent import make_adam
-from ddpg_ref.multiseed import StackedDDPG, parse_seeds, train_seeds
+from ddpg_ref.multiseed import FlatAdam, StackedDDPG, flat_views, parse_seeds, train_seeds
 
 TINY = preset(
     "pendulum", hidden=(32, 32), batch_size=32, learning_starts=100, eval_every=100, eval_episodes=2, checkpoint_every=0
@@ -51,24 +50,29 @@ def test_parse_seeds():
             parse_seeds(bad)
 
 
-def test_one_adam_over_stacked_tensors_is_n_independent_adams():
+def test_one_flat_adam_over_stacked_tensors_is_n_independent_torch_adams():
     torch.manual_seed(0)
-    singles = [[torch.randn(4, 3, requires_grad=True), torch.randn(4, requires_grad=True)] for _ in range(3)]
-    stacked = [torch.stack([p[k].detach() for p in singles]).requires_grad_(True) for k in range(2)]
-    single_opts = [make_adam(p, lr=1e-2, weight_decay=1e-2) for p in singles]
-    stacked_opt = make_adam(stacked, lr=1e-2, weight_decay=1e-2)
+    shapes = [torch.Size([4, 3]), torch.Size([4])]
+    singles = [[torch.randn(s, requires_grad=True) for s in shapes] for _ in range(3)]
+    single_opts = [torch.optim.Adam(p, lr=1e-2, weight_decay=1e-2) for p in singles]  # the textbook Adam
+    flat, grad = torch.empty(3 * 16), torch.zeros(3 * 16)
+    views, grad_views = flat_views(flat, 3, shapes), flat_views(grad, 3, shapes)
+    for k, view in enumerate(views):
+        view.copy_(torch.stack([p[k].detach() for p in singles]))
+    flat_opt = FlatAdam(flat, grad, lr=1e-2, weight_decay=1e-2)
     for _ in range(5):
         grads = [[torch.randn_like(t) for t in p] for p in singles]
         for params, g, opt in zip(singles, grads, single_opts):
             for t, gt in zip(params, g):
                 t.grad = gt
             opt.step()
-        for k, t in enumerate(stacked):
-            t.grad = torch.stack([g[k] for g in grads])
-        stacked_opt.step()
+        for k, view in enumerate(grad_views):
+            view.copy_(torch.stack([g[k] for g in grads]))
+        flat_opt.step()
     for i, params in enumerate(singles):
         for k, t in enumerate(params):
-            torch.testing.assert_close(stacked[k][i], t, rtol=1e-6, atol=1e-7)
+            torch.testing.assert_close(views[k][i], t, rtol=1e-6, atol=1e-7)
+    assert not torch.equal(views[0][0], views[0][1])  # each seed moved by its own gradients
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3"])
