@@ -31,6 +31,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.classic_control.pendulum import PendulumEnv
 
+from ddpg_ref.envs.checks import positive, torque_array
 from ddpg_ref.envs.drawing import _PendulumDrawer, draw_pendulum
 
 __all__ = ["INTEGRATORS", "PymunkPendulumEnv", "draw_pendulum"]
@@ -39,17 +40,6 @@ INTEGRATORS = ("gym", "physical")
 EXERCISE = "exercises.ex01_mdp"
 NO_TIME_LIMIT = 10**12  # the MDP's own limit; gymnasium.make's TimeLimit truncates at 200 steps, as in the reference
 _warned = False  # the fallback warns once per process
-
-
-def _positive(name: str, value: float) -> float:
-    """``value`` as a float; ValueError unless it is a finite number > 0."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return x
 
 
 def _fallback_warning(why: str, error: BaseException) -> None:
@@ -90,8 +80,8 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
         self.render_mode, self.integrator, self.substeps = render_mode, integrator, int(substeps)
-        self.g, self.m, self.l, self.dt = _positive("g", g), _positive("m", m), _positive("l", l), _positive("dt", dt)
-        self.max_speed, self.max_torque = _positive("max_speed", max_speed), _positive("max_torque", max_torque)
+        self.g, self.m, self.l, self.dt = positive("g", g), positive("m", m), positive("l", l), positive("dt", dt)
+        self.max_speed, self.max_torque = positive("max_speed", max_speed), positive("max_torque", max_torque)
         high = np.array([1.0, 1.0, self.max_speed], dtype=np.float32)
         self.observation_space = spaces.Box(low=-high, high=high, dtype=np.float32)
         self.action_space = spaces.Box(low=-self.max_torque, high=self.max_torque, shape=(1,), dtype=np.float32)
@@ -177,22 +167,9 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 self._fall_back("is not finished yet (reset raised NotImplementedError)", e, 0.0, 0.0)
         return self._gym.reset(seed=seed, options=options)
 
-    def _check_action(self, action: Any) -> np.ndarray:
-        """The action as a (1,) float array (not clipped: clipping is the MDP's job); ValueError if malformed."""
-        a = np.asarray(action)
-        if a.size != 1:
-            raise ValueError(f"action must have shape (1,) (one torque), got shape {a.shape}")
-        if a.dtype not in (np.float32, np.float64):
-            if not np.issubdtype(a.dtype, np.number) or np.iscomplexobj(a):
-                raise ValueError(f"action must be a real number, got dtype {a.dtype}")
-            a = a.astype(np.float64)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN/inf: {a.reshape(-1)}")
-        return a.reshape(1).copy()
-
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Apply the torque ``action[0]`` for ``dt`` s: your ``PendulumMDP.step``, or Pendulum-v1's."""
-        a = self._check_action(action)
+        a = torque_array(action)  # not clipped: clipping is your MDP's job
         u = float(np.clip(a[0], -self.max_torque, self.max_torque))
         if self._mdp is not None:
             theta, theta_dot = (float(x) for x in self.state)

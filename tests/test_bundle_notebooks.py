@@ -10,7 +10,6 @@ NotImplementedError). About a minute and a half on 2 cores.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 import subprocess
@@ -22,21 +21,13 @@ import pytest
 
 from ddpg_ref import preset
 from ddpg_ref.plots import read_metrics
+from tools import release
+from tools import run_notebooks as runner
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.notebooks
 
 
-def _tool(name: str):
-    spec = importlib.util.spec_from_file_location(f"bundle_tool_{name}", ROOT / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses need their module registered
-    spec.loader.exec_module(module)
-    return module
-
-
-release = _tool("release")
-runner = _tool("run_notebooks")
 NOTEBOOKS = runner.notebook_names()
 WITHHELD_IN_NOTEBOOKS = ("04_target_networks", "06_losses", "08_td3", "09_debugging")  # they used withheld modules
 

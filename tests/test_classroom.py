@@ -4,7 +4,6 @@ and the Gradescope autograder (make gradescope), each run as an instructor would
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import os
 import shutil
@@ -19,20 +18,11 @@ import pytest
 from autograder import edition, references
 from autograder.registry import HIDDEN_VISIBILITY, load_tests
 from autograder.submissions import SubmissionError, collect, find_exercises, unpack
+from tools import release
 
 ROOT = Path(__file__).resolve().parent.parent
 SOLUTIONS = ROOT / "solutions"
 PY = sys.executable
-
-
-def _tool(name: str):
-    spec = importlib.util.spec_from_file_location(f"tool_{name}", ROOT / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-release = _tool("release")
 
 
 # ---- hidden tests ----------------------------------------------------------------------------------------------------

@@ -4,24 +4,14 @@ edited exercise files are protected, and the committed exercises/ is exactly a f
 from __future__ import annotations
 
 import ast
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 
+from tools import make_exercises as tool
+
 ROOT = Path(__file__).resolve().parent.parent
 
-
-def _load_tool():
-    spec = importlib.util.spec_from_file_location("make_exercises", ROOT / "tools" / "make_exercises.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["make_exercises"] = module  # dataclasses look their module up while the class is being made
-    spec.loader.exec_module(module)
-    return module
-
-
-tool = _load_tool()
 
 SOURCE = '''"""A module."""
 

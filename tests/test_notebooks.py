@@ -10,7 +10,6 @@ One session fixture runs all the notebooks the selected tests need, once per kin
 from __future__ import annotations
 
 import ast
-import importlib.util
 import re
 import sys
 from pathlib import Path
@@ -18,19 +17,11 @@ from pathlib import Path
 import nbformat
 import pytest
 
+from tools import build_notebooks as builder
+from tools import run_notebooks as runner
+
 ROOT = Path(__file__).resolve().parent.parent
 
-
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-runner = _load("run_notebooks")
-builder = _load("build_notebooks")
 
 pytestmark = pytest.mark.notebooks
 NOTEBOOKS = runner.notebook_names()

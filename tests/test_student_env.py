@@ -8,11 +8,9 @@ with the full ddpg_ref, computes what it should have seen: the reference env's s
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -22,6 +20,7 @@ import pytest
 import ddpg_ref.envs  # noqa: F401  (registers the reference's ddpg_ref/PymunkPendulum-v0 here)
 from autograder import edition
 from ddpg_ref.envs.pendulum import PymunkPendulumEnv
+from tools import run_notebooks as runner
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV_ID = "ddpg_ref/PymunkPendulum-v0"
@@ -29,16 +28,6 @@ SEED = 7
 ACTIONS = np.random.default_rng(3).uniform(-3.0, 3.0, size=(200, 1))  # float64; some beyond the torque limit
 STATE = (2.0, -1.5)  # for set_state
 
-
-def _tool(name: str):
-    spec = importlib.util.spec_from_file_location(f"student_env_tool_{name}", ROOT / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses need their module registered
-    spec.loader.exec_module(module)
-    return module
-
-
-runner = _tool("run_notebooks")
 
 # Run in the student root: one episode per action dtype, a second env (the fallback warns once per process),
 # set_state + render, and the errors of malformed actions.

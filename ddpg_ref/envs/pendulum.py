@@ -57,6 +57,7 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
+from ddpg_ref.envs.checks import positive, torque_array
 from ddpg_ref.envs.drawing import _PendulumDrawer, draw_pendulum  # noqa: F401  (draw_pendulum is re-exported)
 
 INTEGRATORS = ("gym", "physical")
@@ -72,17 +73,6 @@ def angle_normalize(x: float) -> float:
 # ----------------------------------------------------------------------------------------------------------------------
 # The environment
 # ----------------------------------------------------------------------------------------------------------------------
-
-
-def _positive(name: str, value: float) -> float:
-    """Return ``value`` as a float, or raise ValueError unless it is a finite number > 0."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return x
 
 
 def _bound(options: dict[str, Any], key: str, default: float) -> float:
@@ -138,12 +128,12 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.integrator = integrator
         self.substeps = int(substeps)
-        self.g = _positive("g", g)
-        self.m = _positive("m", m)
-        self.l = _positive("l", l)
-        self.dt = _positive("dt", dt)
-        self.max_speed = _positive("max_speed", max_speed)
-        self.max_torque = _positive("max_torque", max_torque)
+        self.g = positive("g", g)
+        self.m = positive("m", m)
+        self.l = positive("l", l)
+        self.dt = positive("dt", dt)
+        self.max_speed = positive("max_speed", max_speed)
+        self.max_torque = positive("max_torque", max_torque)
 
         high = np.array([1.0, 1.0, self.max_speed], dtype=np.float32)
         self.observation_space = spaces.Box(low=-high, high=high, dtype=np.float32)
@@ -243,22 +233,10 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.last_u = 0.0
         return self._get_obs(), {}
 
-    def _check_action(self, action: Any) -> np.ndarray:
-        """The action as a float (1,) array, clipped to the torque bounds; ValueError if it is malformed."""
-        a = np.asarray(action)
-        if a.size != 1:
-            raise ValueError(f"action must have shape (1,) (one torque), got shape {a.shape}")
-        if a.dtype not in (np.float32, np.float64):
-            if not np.issubdtype(a.dtype, np.number) or np.iscomplexobj(a):
-                raise ValueError(f"action must be a real number, got dtype {a.dtype}")
-            a = a.astype(np.float64)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN/inf: {a.reshape(-1)}")
-        return np.clip(a.reshape(1), -self.max_torque, self.max_torque)  # keeps float32 if the action was float32
-
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Apply the torque ``action[0]`` for ``dt`` s. Returns (obs, reward, terminated=False, truncated=False, {})."""
-        u = self._check_action(action)[0]  # a NumPy scalar, float32 when the action is float32 (see "gym" below)
+        # u is a NumPy scalar, float32 when the action is float32 (see "gym" below).
+        u = np.clip(torque_array(action), -self.max_torque, self.max_torque)[0]
         theta, theta_dot = self._body.angle, self._body.angular_velocity
         # Cost from the state BEFORE the step (easy to get wrong: computing it after shifts the reward by one step).
         # Sum in float64: "python float + float32 scalar" is float32 under NumPy 2, which would round the whole cost.
