@@ -31,8 +31,8 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.classic_control.pendulum import PendulumEnv
 
-from ddpg_ref.envs.checks import positive, torque_array
-from ddpg_ref.envs.drawing import _PendulumDrawer, draw_pendulum
+from ddpg_ref.envs.checks import checked_options, positive, torque_array
+from ddpg_ref.envs.drawing import _PendulumDrawer, close_frames, draw_pendulum, render_frame
 
 __all__ = ["INTEGRATORS", "PymunkPendulumEnv", "draw_pendulum"]
 
@@ -73,12 +73,7 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def __init__(self, render_mode: str | None = None, integrator: str = "physical", substeps: int = 10,
                  g: float = 10.0, m: float = 1.0, l: float = 1.0,  # noqa: E741 (the rod length)
                  dt: float = 0.05, max_speed: float = 8.0, max_torque: float = 2.0) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if integrator not in INTEGRATORS:
-            raise ValueError(f"unknown integrator {integrator!r}; valid integrators are {', '.join(INTEGRATORS)}")
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
+        substeps = checked_options(render_mode, self.metadata["render_modes"], integrator, INTEGRATORS, substeps)
         self.render_mode, self.integrator, self.substeps = render_mode, integrator, int(substeps)
         self.g, self.m, self.l, self.dt = positive("g", g), positive("m", m), positive("l", l), positive("dt", dt)
         self.max_speed, self.max_torque = positive("max_speed", max_speed), positive("max_torque", max_torque)
@@ -186,18 +181,9 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (256, 256, 3) uint8 of the rod, the pivot and the last torque, when render_mode="rgb_array"."""
-        if self.render_mode is None:
-            gymnasium.logger.warn(
-                "render() called without a render mode; create the env with render_mode='rgb_array' to get frames."
-            )
-            return None
-        if self._drawer is None:
-            self._drawer = _PendulumDrawer(256)
-        return self._drawer.draw(float(self.state[0]), self.last_u, self.max_torque)
+        return render_frame(self, float(self.state[0]))
 
     def close(self) -> None:
         """Release the cached matplotlib Figure."""
-        if self._drawer is not None:
-            self._drawer.close()
-            self._drawer = None
+        close_frames(self)
         super().close()

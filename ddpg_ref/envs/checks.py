@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,18 @@ def positive(name: str, value: float) -> float:
     if not math.isfinite(x) or x <= 0:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return x
+
+
+def checked_options(render_mode: str | None, render_modes: Sequence[str], integrator: str,
+                    integrators: Sequence[str], substeps: int) -> int:
+    """Check the envs' render_mode, integrator and substeps (ValueError naming the bad one); returns substeps."""
+    if render_mode is not None and render_mode not in render_modes:
+        raise ValueError(f"render_mode must be None or {', '.join(map(repr, render_modes))}, got {render_mode!r}")
+    if integrator not in integrators:
+        raise ValueError(f"unknown integrator {integrator!r}; valid integrators are {', '.join(integrators)}")
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
+    return int(substeps)
 
 
 def torque_array(action: Any) -> np.ndarray:

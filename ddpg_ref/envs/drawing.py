@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import math
 
+import gymnasium
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
-__all__ = ["draw_pendulum"]
+__all__ = ["close_frames", "draw_pendulum", "render_frame"]
 
 _ROD_COLOR = (0.8, 0.3, 0.3)
 _ARROW_COLOR = (0.15, 0.35, 0.75)
@@ -77,6 +78,29 @@ class _PendulumDrawer:
 
     def close(self) -> None:
         self.fig.clear()
+
+
+def render_frame(env: gymnasium.Env, theta: float) -> np.ndarray | None:
+    """``render()`` of the pendulum envs: a (256, 256, 3) uint8 frame of the rod at ``theta`` and of ``env.last_u``.
+
+    Only in render_mode "rgb_array" (otherwise a warning and None, as gymnasium's envs do). The Figure is made on the
+    first call and kept on the env (``env._drawer``) until ``close_frames(env)``.
+    """
+    if env.render_mode is None:
+        gymnasium.logger.warn(
+            "render() called without a render mode; create the env with render_mode='rgb_array' to get frames."
+        )
+        return None
+    if env._drawer is None:
+        env._drawer = _PendulumDrawer(256)
+    return env._drawer.draw(theta, env.last_u, env.max_torque)
+
+
+def close_frames(env: gymnasium.Env) -> None:
+    """Release the Figure that render_frame cached on the env."""
+    if env._drawer is not None:
+        env._drawer.close()
+        env._drawer = None
 
 
 def draw_pendulum(theta: float, torque: float = 0.0, max_torque: float = 2.0, size: int = 256) -> np.ndarray:

@@ -57,8 +57,8 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
-from ddpg_ref.envs.checks import positive, torque_array
-from ddpg_ref.envs.drawing import _PendulumDrawer, draw_pendulum  # noqa: F401  (draw_pendulum is re-exported)
+from ddpg_ref.envs.checks import checked_options, positive, torque_array
+from ddpg_ref.envs.drawing import _PendulumDrawer, close_frames, draw_pendulum, render_frame  # noqa: F401  (draw_pendulum is re-exported)
 
 INTEGRATORS = ("gym", "physical")
 DEFAULT_X_INIT = math.pi  # start angle drawn from U(-x_init, x_init), as in Pendulum-v1
@@ -119,12 +119,7 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         max_speed: float = 8.0,
         max_torque: float = 2.0,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if integrator not in INTEGRATORS:
-            raise ValueError(f"unknown integrator {integrator!r}; valid integrators are {', '.join(INTEGRATORS)}")
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
+        substeps = checked_options(render_mode, self.metadata["render_modes"], integrator, INTEGRATORS, substeps)
         self.render_mode = render_mode
         self.integrator = integrator
         self.substeps = int(substeps)
@@ -266,18 +261,9 @@ class PymunkPendulumEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (256, 256, 3) uint8 of the rod, the pivot and the last torque, when render_mode="rgb_array"."""
-        if self.render_mode is None:
-            gymnasium.logger.warn(
-                "render() called without a render mode; create the env with render_mode='rgb_array' to get frames."
-            )
-            return None
-        if self._drawer is None:
-            self._drawer = _PendulumDrawer(256)
-        return self._drawer.draw(self._body.angle, self.last_u, self.max_torque)
+        return render_frame(self, self._body.angle)
 
     def close(self) -> None:
         """Release the cached matplotlib Figure."""
-        if self._drawer is not None:
-            self._drawer.close()
-            self._drawer = None
+        close_frames(self)
         super().close()
