@@ -164,6 +164,31 @@ def matmul_variant(size: int = 256):
     return lambda i: torch.mm(a, b, out=out)
 
 
+def update_matmuls_variant(hidden: tuple[int, ...], batch: int):
+    """Every matmul of one StackedDDPG update (N=1), at its shape, back to back, and nothing else.
+
+    The time this takes is a floor for the update: what is left once every elementwise op, the optimisers, the soft
+    updates and Python cost nothing. The last layer's input gradients, which the update does as a broadcast multiply,
+    are left out (a few microseconds).
+    """
+    actor = layer_sizes(OBS_DIM, hidden, ACT_DIM)
+    critic = layer_sizes(OBS_DIM + ACT_DIM, hidden, 1)
+    shapes = []  # (m, k, n) of each (m x k) @ (k x n)
+    for layers in (actor, critic, critic, actor, critic):  # forwards: targets, critic step, actor step (2)
+        shapes += [(batch, i, o) for i, o in layers]
+    for layers in (critic, actor):  # the two backwards with weight gradients
+        shapes += [(o, batch, i) for i, o in layers]  # dW = d^T x
+        shapes += [(batch, o, i) for i, o in layers[1:-1]]  # dX of the hidden layers (the last one: a multiply)
+    shapes += [(batch, o, i) for i, o in critic[1:-1]] + [(batch, critic[0][1], ACT_DIM)]  # the critic, to dQ/da
+    operands = [(torch.randn(1, m, k), torch.randn(1, k, n), torch.empty(1, m, n)) for m, k, n in shapes]
+
+    def run(i):
+        for a, b, out in operands:
+            torch.bmm(a, b, out=out)
+
+    return run
+
+
 def sample_variants(batch: int) -> dict:
     """Replay sampling: NumPy storage (ReplayBuffer) against the same storage as torch tensors."""
     buffer = filled_buffer(batch)
@@ -265,6 +290,9 @@ def main() -> None:
         torch.set_num_threads(threads)
         print(f"--- {threads} thread(s): batch 256, 256-256 networks", flush=True)
         variants = make_variants((256, 256), 256, compile_too=not args.no_compile)
+        variants["its matmuls alone, back to back (a floor: no elementwise work, no Adam, no Python)"] = (
+            update_matmuls_variant((256, 256), 256)
+        )
         variants["matmul (256x256)@(256x256)"] = matmul_variant(256)
         variants["matmul (1024x1024)@(1024x1024)"] = matmul_variant(1024)
         times = time_round_robin(variants, args.repeats)
