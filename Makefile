@@ -75,11 +75,11 @@ lab: $(READY)
 	$(VENV)/bin/jupyter lab notebooks/
 
 bench: $(READY)
-	$(PY) benchmarks/pendulum.py
-	$(PY) benchmarks/pendulum.py --env ddpg_ref/PymunkPendulum-v0
-	$(PY) benchmarks/time_to_solve.py
-	$(PY) benchmarks/speed.py
-	$(PY) benchmarks/multiseed.py
+	$(PY) -m benchmarks.pendulum
+	$(PY) -m benchmarks.pendulum --env ddpg_ref/PymunkPendulum-v0
+	$(PY) -m benchmarks.time_to_solve
+	$(PY) -m benchmarks.speed
+	$(PY) -m benchmarks.multiseed
 
 clean:
 	rm -rf runs build dist .pytest_cache

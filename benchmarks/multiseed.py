@@ -1,7 +1,7 @@
 """Benchmark: N seeds in one process with stacked networks (ddpg_ref/multiseed.py) against one seed of train().
 
-    python benchmarks/multiseed.py                    # 10k steps, "pendulum" preset, N = 1, 5 and 10, 3 repeats
-    python benchmarks/multiseed.py --steps 3000 --repeats 1 --n 5
+    python -m benchmarks.multiseed                    # 10k steps, "pendulum" preset, N = 1, 5 and 10, 3 repeats
+    python -m benchmarks.multiseed --steps 3000 --repeats 1 --n 5
 
 Each repeat runs, one after the other: train() for seed 0 (the plain loop), train_seeds([0]), and train_seeds for
 seeds 0..N-1. The table gives the median wall time over repeats (and CPU time: where wall is well above CPU, other
@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from benchmarks import write_table
 from ddpg_ref import preset, train
 from ddpg_ref.multiseed import train_seeds
 
@@ -93,12 +94,7 @@ def main() -> None:
         f"seeds of the largest N: {np.mean(finals[list(runs)[-1]]):.1f}.",
         "",
     ]
-    text = "\n".join(lines)
-    print("\n" + text)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
-    print(f"wrote {out}")
+    write_table("\n".join(lines), args.out)
 
 
 if __name__ == "__main__":

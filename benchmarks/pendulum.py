@@ -1,8 +1,8 @@
 """Benchmark: train the reference on Pendulum-v1 (or another env) for several seeds and tabulate the results.
 
-    python benchmarks/pendulum.py                      # 5 seeds x 20k steps on Pendulum-v1, default preset
-    python benchmarks/pendulum.py --env ddpg_ref/PymunkPendulum-v0
-    python benchmarks/pendulum.py --seeds 0 1 --steps 5000 --algo td3
+    python -m benchmarks.pendulum                      # 5 seeds x 20k steps on Pendulum-v1, default preset
+    python -m benchmarks.pendulum --env ddpg_ref/PymunkPendulum-v0
+    python -m benchmarks.pendulum --seeds 0 1 --steps 5000 --algo td3
 
 Per seed: the final evaluation (20 fixed episodes, deterministic policy), the first env step at which the
 evaluation mean reached -200, wall time and env steps per second (updates and evaluations included).
@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from benchmarks import write_table
 from ddpg_ref import preset, train, with_algo
 
 SOLVED = -200.0
@@ -80,15 +81,10 @@ def main() -> None:
         f"{statistics.median(r['wall'] for r in rows):.1f} | {statistics.median(r['sps'] for r in rows):.0f} |",
         "",
     ]
-    table = "\n".join(lines)
-    print("\n" + table)
     name = args.name or f"{args.env.split('/')[-1].lower().replace('-', '_')}_{args.algo}"
     if name == "pendulum_v1_ddpg":
         name = "pendulum"
-    out = Path(__file__).parent / "results" / f"{name}.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(table)
-    print(f"wrote {out}")
+    write_table("\n".join(lines), Path(__file__).parent / "results" / f"{name}.md")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Benchmark: how fast is one DDPG update, against this machine's own matmul rate, measured in the same run.
 
-    python benchmarks/speed.py                 # 1 and 2 torch threads, all variants (a few minutes)
-    python benchmarks/speed.py --threads 1 --no-compile
+    python -m benchmarks.speed                 # 1 and 2 torch threads, all variants (a few minutes)
+    python -m benchmarks.speed --threads 1 --no-compile
 
 What it prints (and writes to benchmarks/results/speed.md):
 1. Throughput at batch 256 with 256-256 networks (obs 3, action 1: Pendulum's sizes): the time of one update,
@@ -43,6 +43,7 @@ from unittest import mock
 import numpy as np
 import torch
 
+from benchmarks import write_table
 from ddpg_ref import Batch, DDPGAgent, ReplayBuffer, preset, train
 from ddpg_ref.losses import actor_loss, critic_loss, td_target
 from ddpg_ref.multiseed import StackedDDPG
@@ -349,12 +350,7 @@ def main() -> None:
         print("--- whole train() runs, denormals flushed or not", flush=True)
         lines += flush_denormal_runs(max(1, min(args.repeats, 2)))
     lines += [f"Load average at the end: {os.getloadavg()[0]:.2f}.", ""]
-    table = "\n".join(lines)
-    print("\n" + table)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(table)
-    print(f"wrote {out}")
+    write_table("\n".join(lines), args.out)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Benchmark: wall time and env steps until Pendulum-v1 is solved (deterministic eval mean >= -200).
 
-    python benchmarks/time_to_solve.py                 # seeds 0-4, 10k steps, the "pendulum" preset
-    python benchmarks/time_to_solve.py --no-sb3        # skip Stable-Baselines3 even if it is installed
+    python -m benchmarks.time_to_solve                 # seeds 0-4, 10k steps, the "pendulum" preset
+    python -m benchmarks.time_to_solve --no-sb3        # skip Stable-Baselines3 even if it is installed
 
 "Solved at" is the first evaluation (every --eval-every steps, 20 fixed episodes, deterministic policy: the
 train loop's own evaluation) whose mean return is >= -200; its time is the training loop's clock at that row, so
@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from benchmarks import write_table
 from ddpg_ref import preset, train
 from ddpg_ref.multiseed import train_seeds
 from ddpg_ref.train import EVAL_SEED
@@ -238,12 +239,7 @@ def main() -> None:
             f"faster here ({ours_sps:.0f} vs {sb3_sps:.0f}).",
             "",
         ]
-    text = "\n".join(lines)
-    print("\n" + text)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
-    print(f"wrote {out}")
+    write_table("\n".join(lines), args.out)
 
 
 if __name__ == "__main__":

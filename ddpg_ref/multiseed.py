@@ -46,6 +46,7 @@ from ddpg_ref.train import (
     _save_checkpoint,
     _StopOnCtrlC,
     _write_metrics,
+    lockstep_returns,
     make_env,
 )
 
@@ -318,20 +319,13 @@ def evaluate_stacked(
     """train.evaluate for N stacked actors at once: each seed plays the same `episodes` fixed episodes (episode j
     reset with seed + j), all N * episodes of them in lockstep. Returns one list of returns per seed."""
     n = stacked.n
-    envs = [[make_env(env_id, **(env_kwargs or {})) for _ in range(episodes)] for _ in range(n)]
-    obs = np.stack([np.stack([env.reset(seed=seed + j)[0] for j, env in enumerate(row)]) for row in envs])
-    returns = np.zeros((n, episodes))
-    running = np.ones((n, episodes), dtype=bool)
-    while running.any():
-        actions = stacked.act(obs)  # (N, episodes, act_dim): one batched forward for every env
-        for i, j in zip(*np.nonzero(running)):
-            obs[i, j], reward, terminated, truncated, _ = envs[i][j].step(actions[i, j])
-            returns[i, j] += reward
-            running[i, j] = not (terminated or truncated)
-    for row in envs:
-        for env in row:
-            env.close()
-    return returns.tolist()
+    envs = [make_env(env_id, **(env_kwargs or {})) for _ in range(n * episodes)]  # seed i: envs i*episodes ...
+
+    def policy(obs: np.ndarray) -> np.ndarray:  # (N * episodes, obs_dim) -> one batched forward for every env
+        return stacked.act(obs.reshape(n, episodes, -1)).reshape(n * episodes, -1)
+
+    returns = lockstep_returns(envs, [seed + j for _ in range(n) for j in range(episodes)], policy)
+    return returns.reshape(n, episodes).tolist()
 
 
 def train_seeds(

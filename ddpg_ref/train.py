@@ -106,18 +106,27 @@ def evaluate(
         env_id = env_id or meta["env_id"]
         env_kwargs = meta["env_kwargs"] if env_kwargs is None else env_kwargs
     envs = [make_env(env_id, **(env_kwargs or {})) for _ in range(episodes)]
-    obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(envs)])
-    returns = np.zeros(episodes)
-    running = np.ones(episodes, dtype=bool)
+    return lockstep_returns(envs, [seed + i for i in range(episodes)], agent.act).tolist()
+
+
+def lockstep_returns(envs: list[gym.Env], seeds: list[int], policy) -> np.ndarray:
+    """Play one episode in each env (env i reset with seeds[i]) side by side; returns their returns, shape (M,).
+
+    policy maps the observations of all M envs, (M, obs_dim), to their actions, (M, act_dim); it is called once per
+    time step, also for envs whose episode has ended (their actions are ignored). The envs are closed at the end.
+    """
+    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
+    returns = np.zeros(len(envs))
+    running = np.ones(len(envs), dtype=bool)
     while running.any():
-        actions = agent.act(obs)
+        actions = policy(obs)
         for i in np.flatnonzero(running):
             obs[i], reward, terminated, truncated, _ = envs[i].step(actions[i])
             returns[i] += reward
             running[i] = not (terminated or truncated)
     for env in envs:
         env.close()
-    return returns.tolist()
+    return returns
 
 
 def train(
