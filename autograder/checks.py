@@ -122,6 +122,27 @@ def randomize(net: nn.Module, seed: int, std: float = 0.5) -> nn.Module:
     return net
 
 
+def saturating(net: nn.Module, seed: int) -> nn.Module:
+    """Overwrite net's parameters with large weights that drive its tanh into saturation, exactly on every CPU.
+
+    Large N(0, 4) weights would saturate too, but their float32 sums then differ by 1e-5 from one CPU to another
+    (measured: x86 with and without AVX-512), more than the tests' tolerance. These weights are multiples of 1/4 in
+    [-1, 1]: with inputs from grid_batch(), every product and sum of a small network's forward pass is exact in
+    float32, so only the last tanh may differ between CPUs, by a rounding.
+    """
+    g = np.random.default_rng(seed)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.copy_(torch.as_tensor(g.integers(-4, 5, size=tuple(p.shape)) / 4, dtype=p.dtype))
+    return net
+
+
+def grid_batch(n: int, dim: int, seed: int) -> torch.Tensor:
+    """(n, dim) float32 draws of N(0, 1) rounded to multiples of 1/4 and clipped to [-3, 3] (see saturating())."""
+    x = np.random.default_rng(seed).normal(size=(n, dim))
+    return torch.as_tensor(np.clip(np.round(x * 4) / 4, -3.0, 3.0), dtype=torch.float32)
+
+
 def sibling(module: ModuleType, name: str) -> ModuleType:
     """Another module of the same submission (e.g. the ex03_networks next to an ex07_ddpg)."""
     return importlib.import_module(f"{module.__package__}.{name}")

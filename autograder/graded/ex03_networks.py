@@ -130,10 +130,10 @@ class test_actor_respects_bounds:
     def reference():
         weights, expected = [], []
         for low, high in _SPANS:
-            ref = C.randomize(_ref_actor(3, len(low), low, high, hidden=(16, 16)), seed=2, std=2.0)  # saturating
+            ref = C.saturating(_ref_actor(3, len(low), low, high, hidden=(16, 16)), seed=2)
             weights.append(C.params(ref))
             with torch.no_grad():
-                obs = _obs(256, seed=3)
+                obs = C.grid_batch(256, 3, seed=3)
                 squashed = torch.tanh(ref.net(obs))
                 expected.append({"out": ref(obs).numpy(), "squashed": squashed.numpy(),
                                  "scaled": (ref.action_scale * squashed).numpy()})
@@ -145,7 +145,7 @@ class test_actor_respects_bounds:
             actor = m.Actor(3, len(low), low, high, hidden=(16, 16))
             C.set_params(actor, weights, f"Actor(3, {len(low)}, hidden=(16, 16))")
             with torch.no_grad():
-                out.append(C.seen(actor(_obs(256, seed=3))))
+                out.append(C.seen(actor(C.grid_batch(256, 3, seed=3))))
         return out
 
     def judge(got, given, expected):

@@ -97,7 +97,7 @@ _RANGES = (([-2.0], [2.0]), ([0.0], [1.0]))
 
 
 def _obs256() -> torch.Tensor:
-    return torch.randn(256, 3, generator=torch.Generator().manual_seed(9))
+    return C.grid_batch(256, 3, seed=9)
 
 
 @graded(EX, 2, "FixedActor's actions span the whole action range (not just [-1, 1])",
@@ -108,7 +108,7 @@ class test_fixed_actor_range:
 
         weights, expected = [], []
         for low, high in _RANGES:
-            ref = C.randomize(Actor(3, 1, low, high, hidden=(16, 16)), seed=8, std=2.0)
+            ref = C.saturating(Actor(3, 1, low, high, hidden=(16, 16)), seed=8)
             weights.append(C.params(ref))
             with torch.no_grad():
                 expected.append(ref(_obs256()))
