@@ -1,34 +1,45 @@
-# Every target sets up .venv first if needed (python3 -m venv, then environment.txt and this package).
+# Every target sets up .venv first if needed (python3 -m venv, then environment.txt and this package). Each target
+# a student uses has a plain `python -m ...` equivalent (README: "Without make"), for Windows.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 READY := $(VENV)/.ready
 
 .PHONY: demo test lint lab bench clean help exercises check-exercises grade notebooks
-.PHONY: release fixtures check-fixtures grade-all gradescope
+.PHONY: release fixtures check-fixtures grade-all gradescope check-matrix test-python test-lowest test-colab
 
 SUBMISSION ?= exercises
 GRADE_JSON ?= results.json
 SUBMISSIONS ?= submissions
 GRADES ?= build/grades
 WORKERS ?=
+TORCH ?=
+V ?=
 
 help:
 	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about a minute)"
-	@echo "make test   - set up, then run the whole test suite"
+	@echo "make test   - set up, then run the whole test suite (and the reference's tests at the lowest versions)"
+	@echo "             (add TORCH=cpu to any first target on Linux: PyTorch's CPU build, 190 MB instead of 4.6 GB)"
 	@echo "make grade  - grade your exercises (make grade SUBMISSION=path grades another folder)"
 	@echo "make exercises / make check-exercises - regenerate exercises/ from solutions/ / check they agree"
 	@echo "make notebooks - run every notebook against the solutions into build/notebooks/ (.ipynb and HTML)"
 	@echo "make release - build the student bundle dist/student/ and dist/student.zip"
+	@echo "               (COURSE_URL=... where it will be published: for Google Colab)"
 	@echo "make grade-all SUBMISSIONS=dir - grade a class into build/grades/"
 	@echo "make gradescope - build dist/gradescope_autograder.zip"
 	@echo "make fixtures / check-fixtures - regenerate / check the public tests' reference values"
 	@echo "make lint   - ruff"
 	@echo "make lab    - open JupyterLab on the notebooks"
 	@echo "make bench  - run the benchmarks (tables in benchmarks/results/)"
+	@echo "make check-matrix - resolve the pins for Python 3.10-3.14 on Linux, macOS and Windows (pip, no install)"
+	@echo "make test-python V=3.10 - the whole suite in a venv of another Python (build/venvs/py3.10)"
+	@echo "make test-lowest - the reference's tests with every dependency at its lowest supported version"
+	@echo "make test-colab  - notebooks as on Google Colab: Python 3.13 and Colab's versions (build/venvs/colab)"
 
 $(READY): environment.txt pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(if $(filter cpu,$(TORCH)),$(PY) -m pip install --quiet --disable-pip-version-check \
+	    "$$(grep '^torch==' environment.txt)" --index-url https://download.pytorch.org/whl/cpu)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps -e .
 	@touch $@
@@ -39,6 +50,20 @@ demo: $(READY)
 
 test: $(READY) check-exercises check-fixtures
 	$(PY) -m pytest -q
+	$(PY) -m tools.venvs lowest
+
+check-matrix: $(READY)
+	$(PY) -m tools.matrix --json build/matrix.json
+
+test-python: $(READY)
+	@test -n "$(V)" || { echo "say which Python: make test-python V=3.10"; exit 2; }
+	$(PY) -m tools.venvs python $(V)
+
+test-lowest: $(READY)
+	$(PY) -m tools.venvs lowest
+
+test-colab: $(READY)
+	$(PY) -m tools.venvs colab
 
 exercises: $(READY)
 	$(PY) tools/make_exercises.py $(if $(FORCE),--force)
@@ -50,7 +75,7 @@ grade: $(READY)
 	$(PY) -m autograder --submission $(SUBMISSION) --json $(GRADE_JSON)
 
 lint: $(READY)
-	$(VENV)/bin/ruff check .
+	$(PY) -m ruff check .
 
 fixtures: $(READY)
 	$(PY) -m autograder.references write
@@ -59,7 +84,7 @@ check-fixtures: $(READY)
 	$(PY) -m autograder.references check
 
 release: $(READY) check-exercises check-fixtures
-	$(PY) tools/release.py
+	$(PY) tools/release.py $(if $(COURSE_URL),--course-url "$(COURSE_URL)")
 
 grade-all: $(READY)
 	$(PY) tools/grade_all.py $(SUBMISSIONS) --out $(GRADES) $(if $(WORKERS),--workers $(WORKERS))
@@ -72,7 +97,7 @@ notebooks: $(READY)
 	$(PY) tools/run_notebooks.py --against solutions --out build/notebooks --html --jobs 2
 
 lab: $(READY)
-	$(VENV)/bin/jupyter lab notebooks/
+	$(PY) -m jupyter lab notebooks/
 
 bench: $(READY)
 	$(PY) -m benchmarks.pendulum
@@ -80,6 +105,7 @@ bench: $(READY)
 	$(PY) -m benchmarks.time_to_solve
 	$(PY) -m benchmarks.speed
 	$(PY) -m benchmarks.multiseed
+	$(PY) -m benchmarks.gradescope
 
 clean:
 	rm -rf runs build dist .pytest_cache

@@ -23,11 +23,15 @@ import traceback
 from pathlib import Path
 
 from autograder.report import Flag, GradeReport
-from autograder.runner import DEFAULT_MEMORY_MB, GraderError, Limits, grade
+from autograder.runner import GraderError, Limits, grade
 from autograder.submissions import SubmissionError, find_exercises, unpack
 
-DEFAULTS = {"exercises": None, "budget_s": 540.0, "timeout_s": None, "memory_mb": DEFAULT_MEMORY_MB,
-            "child_user": "student", "hidden": True}
+# Gradescope's default container has 768 MB for everything: the grading process (about 260 MB with torch), the
+# child's own start (about 250 MB, much of it shared with the parent) and what the student's code allocates.
+# benchmarks/gradescope.py measures what this leaves (benchmarks/results/gradescope.md).
+GRADESCOPE_MEMORY_MB = 160
+DEFAULTS = {"exercises": None, "budget_s": 540.0, "timeout_s": None, "memory_mb": GRADESCOPE_MEMORY_MB,
+            "child_user": "student", "hidden": True, "reference": "fixtures"}
 
 
 def root() -> Path:
@@ -90,7 +94,8 @@ def run(base: Path | None = None) -> dict:
             folder = _locate(submission, Path(scratch))
             limits = Limits(timeout=config["timeout_s"], memory_mb=config["memory_mb"],
                             submission_seconds=config["budget_s"], user=user)
-            report = grade(folder, config["exercises"], limits=limits, include_hidden=config["hidden"])
+            report = grade(folder, config["exercises"], limits=limits, include_hidden=config["hidden"],
+                           reference=config["reference"])
     except SubmissionError as e:
         data = _error_results(str(e))
         _write(results, data)

@@ -3,9 +3,10 @@
 Every test's reference() gives (given, expected): the inputs sent to the student's process and the values its
 results are judged against. They are computed before any student code runs, in the grading process.
 
-    live      call each reference() now (needs the full ddpg_ref: the instructor's copy, Gradescope)
-    fixtures  read autograder/fixtures/exNN_*.json, made from ddpg_ref by `make fixtures` (the student bundle,
-              which has no implementation of the graded functions to compute them with)
+    live      call each reference() now (needs the full ddpg_ref: the instructor's copy)
+    fixtures  read autograder/fixtures/exNN_*.json, made from ddpg_ref by `make fixtures`: the student bundle, which
+              has no implementation of the graded functions to compute them with, and the Gradescope autograder,
+              whose fixtures `make gradescope` writes with the hidden tests' too (it saves 90 MB of memory there)
     auto      fixtures in the student bundle (autograder/edition.json says so), live everywhere else
 
 AUTOGRADER_REFERENCE=live|fixtures|auto overrides the default (auto).
@@ -117,6 +118,10 @@ def from_fixture(test: GradedTest, directory: Path = FIXTURES):
     if test.reference is None:
         return {}, None
     tests = _read_fixture(fixture_path(test.exercise, directory))
+    if test.id not in tests and test.hidden:
+        raise MissingReference(f"{test.id} is a hidden test: it has no fixture here (only `make gradescope` writes "
+                               "those) and needs the full ddpg_ref (grade with the public tests only, --public-only, "
+                               "or with live references)")
     if test.id not in tests:
         raise MissingReference(f"no fixture for {test.id} in {fixture_path(test.exercise, directory)}: run "
                               "`make fixtures`")
@@ -129,9 +134,6 @@ def references(tests: list[GradedTest], mode: str | None = None) -> dict[str, tu
     mode = resolve_mode(mode)
     out = {}
     for test in tests:
-        if mode == "fixtures" and test.reference is not None and test.hidden:
-            raise MissingReference(f"{test.id} is a hidden test: it has no fixture and needs the full ddpg_ref "
-                                   "(grade with the public tests only, --public-only, or with live references)")
         try:
             out[test.id] = compute(test) if mode == "live" else from_fixture(test)
         except MissingReference:
@@ -149,21 +151,24 @@ def public_tests() -> list[GradedTest]:
     return [t for t in load_tests().values() if not t.hidden]
 
 
-def write(directory: Path = FIXTURES) -> list[Path]:
-    """Write one fixture file per exercise, for every public test that has a reference."""
+def write(directory: Path = FIXTURES, hidden: bool = False) -> list[Path]:
+    """Write one fixture file per exercise, for every public test that has a reference, and with hidden=True for
+    the hidden ones too (the Gradescope autograder's: computed there, they would cost its 768 MB container 90 MB)."""
     directory.mkdir(parents=True, exist_ok=True)
     written = []
     for exercise in EXERCISES:
         entries = {}
-        for test in public_tests():
+        for test in (load_tests().values() if hidden else public_tests()):
             if test.exercise == exercise and test.reference is not None:
                 with _deterministic():
                     given, expected = test.reference()
                 entries[test.id] = {"given": codec.encode(given), "expected": codec.encode(expected)}
         path = fixture_path(exercise, directory)
         data = {"format": FORMAT, "exercise": exercise,
-                "about": "inputs and expected outputs of the public graded tests, computed from ddpg_ref by "
-                         "`make fixtures` (python -m autograder.references write); do not edit",
+                "about": ("inputs and expected outputs of the public and the hidden graded tests, computed from "
+                          "ddpg_ref by `make gradescope`" if hidden else
+                          "inputs and expected outputs of the public graded tests, computed from ddpg_ref by "
+                          "`make fixtures` (python -m autograder.references write); do not edit"),
                 "tests": entries}
         path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         written.append(path)

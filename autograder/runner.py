@@ -23,11 +23,9 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import pwd
 import queue
 import re
 import secrets
-import signal
 import subprocess
 import sys
 import threading
@@ -36,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from autograder import codec
+from autograder import limits as platform_limits
 from autograder.references import MissingReference, references
 from autograder.registry import EXERCISES, GradedTest, load_tests, resolve_exercises
 from autograder.report import Flag, GradeReport, TestResult
@@ -135,6 +134,7 @@ def grade_many(submissions: dict[str, str | Path], exercises: list[str] | None =
     except MissingReference as e:
         raise GraderError(str(e)) from None
     owner = _user(limits.user)
+    _say_what_is_not_enforced(limits)
     outcome = _Outcome()
     for job in jobs:
         found = scan_source(job.submission)
@@ -199,13 +199,26 @@ def _run_groups(groups, workers, template, tests, refs, limits, owner, outcome, 
 
 
 def _user(name: str | None) -> tuple[int, int] | None:
-    if not name or os.geteuid() != 0:
+    if not name or not platform_limits.is_root() or not platform_limits.can_switch_user():
         return None
+    import pwd
+
     try:
         entry = pwd.getpwnam(name)
     except KeyError:
         raise GraderError(f"no user {name!r} to run submissions as (create it, e.g. `useradd -M {name}`)") from None
     return entry.pw_uid, entry.pw_gid
+
+
+_noted: set[str] = set()
+
+
+def _say_what_is_not_enforced(limits: Limits) -> None:
+    """Once per process: what this computer does not let the grader enforce (nothing, on Linux)."""
+    for note in platform_limits.notes(memory_limited=bool(limits.memory_mb)):
+        if note not in _noted:
+            _noted.add(note)
+            print(f"autograder: {note}", file=sys.stderr)
 
 
 # ---- the report ------------------------------------------------------------------------------------------------------
@@ -262,27 +275,14 @@ def _child_env(lib: Path) -> dict[str, str]:
 
 
 def _kill(proc: subprocess.Popen) -> None:
-    with contextlib.suppress(ProcessLookupError, PermissionError):
-        os.killpg(proc.pid, signal.SIGKILL)  # the child runs in its own session: this ends it and anything it started
-    proc.wait()
-
-
-def _rss_mb(pid: int) -> float:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024
-    except (OSError, ValueError):
-        pass
-    return 0.0
+    platform_limits.kill_tree(proc)
 
 
 class _Channel:
-    """The read end of the results pipe, read by a thread into a queue of complete lines."""
+    """The read end of the results pipe (the child's stdout), read by a thread into a queue of complete lines."""
 
-    def __init__(self, fd: int):
-        self.fd, self.lines, self.overflow = fd, queue.Queue(), False
+    def __init__(self, stream):
+        self.stream, self.lines, self.overflow = stream, queue.Queue(), False
         self.thread = threading.Thread(target=self._read, daemon=True)
         self.thread.start()
 
@@ -290,7 +290,7 @@ class _Channel:
         partial = b""
         try:
             while True:
-                chunk = os.read(self.fd, 1 << 16)
+                chunk = self.stream.read1(1 << 16)
                 if not chunk:
                     break
                 partial += chunk
@@ -299,11 +299,13 @@ class _Channel:
                     self.lines.put(line)
                 if len(partial) > MAX_LINE:
                     self.overflow, partial = True, b""
+        except (OSError, ValueError):
+            pass
         finally:
             if partial.strip():
                 self.lines.put(partial)
             with contextlib.suppress(OSError):
-                os.close(self.fd)
+                self.stream.close()
 
     def get(self, timeout: float) -> bytes | None:
         try:
@@ -313,15 +315,13 @@ class _Channel:
 
 
 def _spawn(sandbox: Sandbox, spec: dict, log) -> tuple[subprocess.Popen, _Channel]:
-    read_fd, write_fd = os.pipe()
+    """Start a child: the spec goes in on its stdin; its stdout is the results channel (the worker moves it to a
+    private descriptor before anything else runs, and points its own stdout at the log, as its stderr is)."""
     flags = ["-S"] if sys.flags.no_site else []
-    cmd = [sys.executable, *flags, "-c", "import autograder.worker as w; w.entry()", str(write_fd)]
-    try:
-        proc = subprocess.Popen(cmd, cwd=sandbox.work, env=_child_env(sandbox.lib), stdin=subprocess.PIPE,
-                                stdout=log, stderr=subprocess.STDOUT, pass_fds=(write_fd,), start_new_session=True)
-    finally:
-        os.close(write_fd)
-    channel = _Channel(read_fd)
+    cmd = [sys.executable, *flags, "-c", "import autograder.worker as w; w.entry()"]
+    proc = subprocess.Popen(cmd, cwd=sandbox.work, env=_child_env(sandbox.lib), stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=log, **platform_limits.new_process_group())
+    channel = _Channel(proc.stdout)
     try:
         proc.stdin.write(json.dumps(spec).encode())
         proc.stdin.close()
@@ -520,14 +520,13 @@ class _Watch:
                 return None, None, None
             if exited:
                 code = self.proc.returncode
+                self.exit_text = platform_limits.signal_name(code)
                 if self.baseline_mb is None:  # it stopped before any student code could run: the grader's problem
-                    self.exit_text = f"exit code {code}" if code >= 0 else f"signal {signal.Signals(-code).name}"
                     return None, (f"the grading process stopped before running any submitted code "
                                   f"({self.exit_text})"), "startup"
-                    self.exit_text = f"signal {signal.Signals(-code).name}"
+                if platform_limits.is_crash(code):
                     return self.inflight, (f"the grading process crashed while this test ran ({self.exit_text}): "
                                            "a crash inside a C extension, or out of memory?"), "crash"
-                self.exit_text = f"exit code {code}"
                 return self.inflight, (f"the grading process died while this test ran ({self.exit_text}): your code "
                                        "ended the process (os._exit, sys.exit outside a test, ...)"), "exit"
             now = time.monotonic()
@@ -546,7 +545,8 @@ class _Watch:
             if now - last_check > 0.2:
                 last_check = now
                 ceiling = (self.baseline_mb or 1024.0) + (self.limits.memory_mb or 0)
-                if self.limits.memory_mb and _rss_mb(self.proc.pid) > ceiling:
+                rss = platform_limits.rss_mb(self.proc.pid) if self.limits.memory_mb else None
+                if rss is not None and rss > ceiling:
                     _kill(self.proc)
                     return self.inflight, (f"memory limit: the test used more than {self.limits.memory_mb} MB and "
                                            "was stopped"), "memory"

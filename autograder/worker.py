@@ -1,13 +1,14 @@
 """The student's process: started by autograder.runner, runs the `run` part of graded tests on a submission.
 
-    python -c "import autograder.worker as w; w.entry()" FD      (the spec arrives on stdin, as JSON)
+    python -c "import autograder.worker as w; w.entry()"      (the spec arrives on stdin, as JSON)
 
 spec: {"nonce", "timeout", "memory_bytes", "user": [uid, gid] or null, "lib", "jobs": [{"key", "submission", "tests":
 [ids], "given": {test id: encoded inputs}}]}. Before any student code runs, this process limits its own memory
 (RLIMIT_AS), gives up root if asked, reads the spec and closes stdin, keeps ddpg_ref imports inside the student
 edition (guard.ReferenceGuard) and fingerprints the grader's code. Then, for each test: it imports the exercise
 module once (under a time limit), calls the test's run(m, given) with a per-test time limit (SIGALRM) and the
-printing captured, and writes one JSON line per event to file descriptor FD, a pipe only the grading process reads:
+printing captured, and writes one JSON line per event to its stdout, a pipe only the grading process reads (moved
+to a private descriptor at start; what the submission prints goes to the log):
 
     {"nonce": ..., "event": "start", "key", "test", "limit"}     before a test (or "import:exNN" before an import)
     {"nonce": ..., "event": "result", "key", "test", "status": "ok" | "failed" | "not_attempted", "message",
@@ -31,6 +32,8 @@ import time
 import traceback
 from pathlib import Path
 
+from autograder import limits
+
 sys.dont_write_bytecode = True  # never leave __pycache__ in a submission
 
 
@@ -44,7 +47,7 @@ MAX_OUTPUT = 4000  # characters of captured printing kept per test
 
 @contextlib.contextmanager
 def time_limit(seconds: float):
-    if not hasattr(signal, "setitimer"):  # no SIGALRM (Windows): only the parent's watchdog applies
+    if not limits.has_alarm():  # no SIGALRM (Windows): only the grading process's watchdog applies
         yield
         return
 
@@ -121,37 +124,25 @@ def _capture(buffer: io.StringIO) -> str:
     return text if len(text) <= MAX_OUTPUT else text[:MAX_OUTPUT] + f"\n... ({len(text) - MAX_OUTPUT} more characters)"
 
 
-def _vm_kb() -> dict[str, int]:
-    """VmSize and VmRSS of this process, in kB (empty where /proc is not there)."""
-    out = {}
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                key = line.split(":", 1)[0]
-                if key in ("VmSize", "VmRSS"):
-                    out[key] = int(line.split()[1])
-    except (OSError, ValueError):
-        pass
-    return out
-
-
 def _limit_resources(memory_bytes: int | None) -> None:
-    """Memory: the grader's own mappings (torch, ...) plus memory_bytes of address space for the student's code."""
+    """Memory: the grader's own mappings (torch, ...) plus memory_bytes of address space for the student's code
+    (where RLIMIT_AS works; elsewhere the grading process watches resident memory). No core files; no huge files."""
     try:
         import resource
-    except ImportError:  # pragma: no cover  (not a Unix)
+    except ImportError:  # not a Unix
         return
-    if memory_bytes:
-        limit = _vm_kb().get("VmSize", 0) * 1024 + int(memory_bytes)
+    if memory_bytes and limits.can_cap_address_space():
+        limit = limits.own_memory_kb().get("VmSize", 0) * 1024 + int(memory_bytes)
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    with contextlib.suppress(ValueError, OSError):
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     limit = 512 * 2**20  # no file written by a submission may grow past this
     with contextlib.suppress(ValueError, OSError):
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
 
 def _drop_privileges(user) -> None:
-    if user and os.geteuid() == 0:
+    if user and limits.is_root() and limits.can_switch_user():
         uid, gid = int(user[0]), int(user[1])
         os.setgroups([])
         os.setgid(gid)
@@ -166,7 +157,10 @@ def _drop_privileges(user) -> None:
 
 
 def entry() -> None:
-    fd = int(sys.argv[1])
+    # Our stdout is the results channel (a pipe only the grading process reads): keep it on a private descriptor,
+    # and send fd 1 where stderr goes (the log), before anything else can write to it.
+    channel = os.fdopen(os.dup(1), "w", buffering=1, closefd=True)
+    os.dup2(2, 1)
     raw = sys.stdin.buffer.read()
     spec = json.loads(raw)
     del raw
@@ -174,7 +168,6 @@ def entry() -> None:
         devnull = os.open(os.devnull, os.O_RDONLY)
         os.dup2(devnull, 0)
         os.close(devnull)
-    channel = os.fdopen(fd, "w", buffering=1, closefd=True)
     nonce = spec.pop("nonce")
 
     def emit(**event) -> None:
@@ -217,7 +210,7 @@ def main(spec: dict, emit) -> int:
     # Everything the grader needs is loaded: limit what the student's code may add, give up root, fingerprint.
     _limit_resources(memory)
     _drop_privileges(spec.get("user"))
-    emit(event="ready", rss_kb=_vm_kb().get("VmRSS", 0))
+    emit(event="ready", rss_kb=limits.own_memory_kb().get("VmRSS", 0))
     fingerprints = Fingerprints({t: tests[t] for t in wanted}, Path(spec["lib"]))
     reported: set[str] = set()
 

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from autograder import edition, references
+from autograder import codec, edition, references
+from autograder.gradescope import GRADESCOPE_MEMORY_MB
 from autograder.registry import HIDDEN_VISIBILITY, load_tests
 from autograder.submissions import SubmissionError, collect, find_exercises, unpack
 from tools import release
@@ -311,6 +312,23 @@ def test_gradescope_zip_has_the_autograder_and_no_answers(gradescope_zip):
     assert config["exercises"] == ["ex06"] and config["child_user"] == "student"
     assert "download.pytorch.org/whl/cpu" in setup and "torch==" in setup and "useradd" in setup
     assert mode & 0o111
+
+
+def test_gradescope_reads_every_reference_from_fixtures_made_with_the_zip(gradescope_zip):
+    """On Gradescope the references (hidden tests' too) are read, not computed: 90 MB less in a 768 MB container."""
+    with zipfile.ZipFile(gradescope_zip) as zf:
+        config = json.loads(zf.read("gradescope.json"))
+        stored = {}
+        for name in zf.namelist():
+            if name.startswith("autograder/fixtures/"):
+                stored.update(json.loads(zf.read(name))["tests"])
+    assert config["reference"] == "fixtures" and config["memory_mb"] == GRADESCOPE_MEMORY_MB
+    tests = load_tests()
+    with_reference = {t.id for t in tests.values() if t.reference is not None}
+    assert set(stored) == with_reference and any(tests[i].hidden for i in stored)
+    hidden = next(t for t in tests.values() if t.hidden and t.reference is not None)
+    from_zip = [codec.decode(stored[hidden.id][k]) for k in ("given", "expected")]
+    assert references.same(from_zip, list(references.compute(hidden))), hidden.id
 
 
 def test_run_autograder_grades_the_upload_and_writes_results(gradescope_zip, tmp_path):

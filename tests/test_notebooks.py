@@ -62,14 +62,16 @@ def test_committed_without_outputs_or_execution_counts(name):
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
-def test_first_code_cell_loads_autoreload_and_the_repository(name):
-    first = code_cells(read(name))[0].source
-    assert first.startswith("%load_ext autoreload\n%autoreload 2\n"), first[:80]
-    assert "sys.path.insert(0, str(pathlib.Path.cwd().parent))" in first
+def test_the_set_up_cell_comes_first_then_the_imports(name):
+    cells = code_cells(read(name))
+    setup, imports = cells[0], cells[1].source
+    assert setup.source == builder.SETUP_CELL.read_text().strip("\n") and setup.metadata["tags"] == ["setup"]
+    assert not any("setup" in c.metadata.get("tags", []) for c in cells[1:])
+    assert "cwd()" not in "".join(c.source for c in cells[1:]), "no notebook depends on the working directory"
     if name in LESSONS:
         number = name[:2]
-        assert re.search(rf"^from exercises import ex{number}_\w+ as ex$", first, re.M), "imports its exercise as ex"
-        assert "from autograder import check" in first
+        assert re.search(rf"^from exercises import ex{number}_\w+ as ex$", imports, re.M), "imports its exercise as ex"
+        assert "from autograder import check" in imports
 
 
 @pytest.mark.parametrize("name", LESSONS)

@@ -240,7 +240,7 @@ def test_the_memory_watchdog_stops_what_the_limit_missed(tmp_path, monkeypatch):
     marker = tmp_path / "started"
     body = f"    open({str(marker)!r}, 'w').close()\n    import time\n    time.sleep(30)"
     folder = _submission(tmp_path, "watched", actor_loss_body=body)
-    monkeypatch.setattr(runner, "_rss_mb", lambda pid: 10.0**7 if marker.exists() else 100.0)
+    monkeypatch.setattr(runner.platform_limits, "rss_mb", lambda pid: 10.0**7 if marker.exists() else 100.0)
     report = grade_many({"s": folder}, ["ex06"], limits=Limits(memory_mb=300))["s"]
     r = report.result(ACTOR_LOSS)
     assert not r.passed and "memory limit" in r.message, r.message

@@ -8,8 +8,10 @@ A source is Markdown. Its fenced code blocks become cells:
                             injects them as a cell right after the parameters cell); kept in the notebook's metadata
 
 Everything else is Markdown; a line holding only `+++` starts a new Markdown cell. Fences of any other language
-(```text for pseudocode, say) stay inside the Markdown. The notebooks are written without outputs or execution
-counts and with stable cell ids, so building twice gives the same bytes.
+(```text for pseudocode, say) stay inside the Markdown. Every notebook's first code cell is the set-up cell,
+notebooks/src/setup_cell.py (one source for all of them; tagged "setup", shown collapsed under its title), which
+finds the course folder wherever the notebook runs and, on Google Colab, fetches the course. The notebooks are
+written without outputs or execution counts and with stable cell ids, so building twice gives the same bytes.
 
     python tools/build_notebooks.py           write every notebook (or only those named: 03 07_ddpg ...)
     python tools/build_notebooks.py --check   exit 1, naming them, if a notebook differs from its source
@@ -31,6 +33,15 @@ FENCE = re.compile(r"^(?P<ticks>`{3,})(?P<info>.*)$")
 CELL_INFOS = {"python": None, "python parameters": "parameters", "python ci": "ci"}
 METADATA_KEY = "ddpg_course"  # notebook metadata of ours: {"ci_parameters": "<code>"}
 KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
+SETUP_CELL = SRC / "setup_cell.py"
+SETUP_TAG = "setup"
+
+
+def setup_cell() -> nbformat.NotebookNode:
+    """The first code cell of every notebook (collapsed: a form under its @title in Colab, hidden in JupyterLab)."""
+    cell = nbformat.v4.new_code_cell(SETUP_CELL.read_text(encoding="utf-8").strip("\n"))
+    cell.metadata = {"cellView": "form", "jupyter": {"source_hidden": True}, "tags": [SETUP_TAG]}
+    return cell
 
 
 class SourceError(ValueError):
@@ -87,6 +98,8 @@ def parse(text: str, path: str = "<string>") -> nbformat.NotebookNode:
             cell.metadata["tags"] = ["parameters"]
         cells.append(cell)
     flush_markdown()
+    first_code = next((i for i, c in enumerate(cells) if c.cell_type == "code"), len(cells))
+    cells.insert(first_code, setup_cell())
 
     tagged = [c for c in cells if "parameters" in c.metadata.get("tags", [])]
     if len(tagged) > 1:

@@ -1,15 +1,16 @@
 """Build dist/gradescope_autograder.zip, the autograder to upload to Gradescope (what `make gradescope` runs).
 
     python tools/gradescope.py [--out dist/gradescope_autograder.zip] [--exercise ex01 ex02 ...] [--budget 540]
-                               [--memory-mb 2048] [--timeout S] [--public-only] [--no-child-user]
+                               [--memory-mb 160] [--timeout S] [--public-only] [--no-child-user]
 
 The zip holds, at its top level (Gradescope unpacks it into /autograder/source):
     setup.sh               installs the pinned packages grading needs (CPU PyTorch) and the user `student`
     run_autograder         grades /autograder/submission, writes /autograder/results/results.json
     gradescope.json        the assignment: which exercises, the time budget and memory limit
     requirements-grader.txt  the lines of environment.txt that grading needs, exact versions
-    autograder/            the grader, public AND hidden tests (no fixtures needed: references are computed live)
-    ddpg_ref/              the full reference package (the grading process computes reference values with it)
+    autograder/            the grader, public AND hidden tests, and the fixtures of both (the reference values,
+                           computed now: the grading process reads them instead of computing them)
+    ddpg_ref/              the full reference package (the grader builds the student edition from it)
 No solutions, notebooks or course tests are in it.
 """
 
@@ -17,32 +18,37 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
+import tempfile
 import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from autograder import references  # noqa: E402
+from autograder.gradescope import GRADESCOPE_MEMORY_MB  # noqa: E402
 from autograder.registry import resolve_exercises  # noqa: E402
-from autograder.runner import DEFAULT_MEMORY_MB  # noqa: E402
 
 TEMPLATES = ROOT / "tools" / "classroom" / "gradescope"
 GRADING_PACKAGES = ("numpy", "gymnasium", "pymunk", "matplotlib", "pillow", "tqdm")  # torch is installed on its own
 ZIP_DATE = (2024, 1, 1, 0, 0, 0)
 
 
-def _pins() -> tuple[str, list[str]]:
+def grader_requirements() -> tuple[str, list[str]]:
+    """("torch==X", the lines of environment.txt for the other packages grading needs, markers kept)."""
     torch, lines = "", []
     for line in (ROOT / "environment.txt").read_text().splitlines():
-        name = line.split("==", 1)[0].strip().lower()
+        line = line.split(" #", 1)[0].strip()
+        name = re.split(r"[=<>!~;\s]", line, maxsplit=1)[0].lower()
         if name == "torch":
-            torch = line.split("==", 1)[1].strip()
+            torch = line
         elif name in GRADING_PACKAGES:
-            lines.append(line.strip())
-    missing = set(GRADING_PACKAGES) - {line.split("==", 1)[0].lower() for line in lines}
-    if missing or not torch:
-        raise SystemExit(f"gradescope: environment.txt does not pin {sorted(missing) or ['torch']}")
+            lines.append(line)
+    missing = set(GRADING_PACKAGES) - {re.split(r"[=<>!~;\s]", line, maxsplit=1)[0].lower() for line in lines}
+    if missing or not re.fullmatch(r"torch==[\w.+]+", torch):
+        raise SystemExit(f"gradescope: environment.txt does not pin {sorted(missing) or ['torch (one line, ==)']}")
     return torch, lines
 
 
@@ -50,17 +56,26 @@ def _sources() -> list[tuple[Path, str]]:
     files = []
     for package in ("autograder", "ddpg_ref"):
         for path in sorted((ROOT / package).rglob("*")):
-            if path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc" and path.name != (
-                    "edition.json"):
-                files.append((path, path.relative_to(ROOT).as_posix()))
+            rel = path.relative_to(ROOT)
+            if (path.is_file() and "__pycache__" not in path.parts and path.suffix != ".pyc"
+                    and path.name != "edition.json" and rel.parts[:2] != ("autograder", "fixtures")):
+                files.append((path, rel.as_posix()))
     return files
 
 
-def build(out: Path, exercises: list[str] | None = None, budget: float = 540.0, memory_mb: int = DEFAULT_MEMORY_MB,
+def _fixtures() -> list[tuple[bytes, str]]:
+    """The reference values of every test, public and hidden, computed now (the grader reads them on Gradescope)."""
+    with tempfile.TemporaryDirectory(prefix="gradescope-fixtures-") as tmp:
+        paths = references.write(Path(tmp), hidden=True)
+        return [(path.read_bytes(), f"autograder/fixtures/{path.name}") for path in paths]
+
+
+def build(out: Path, exercises: list[str] | None = None, budget: float = 540.0, memory_mb: int = GRADESCOPE_MEMORY_MB,
           timeout: float | None = None, hidden: bool = True, child_user: str | None = "student") -> Path:
-    torch, pins = _pins()
+    torch, pins = grader_requirements()
     config = {"exercises": resolve_exercises(exercises) if exercises else None, "budget_s": budget,
-              "timeout_s": timeout, "memory_mb": memory_mb, "hidden": hidden, "child_user": child_user}
+              "timeout_s": timeout, "memory_mb": memory_mb, "hidden": hidden, "child_user": child_user,
+              "reference": "fixtures"}
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
         def add(name: str, data: bytes, mode: int = 0o644) -> None:
@@ -69,12 +84,15 @@ def build(out: Path, exercises: list[str] | None = None, budget: float = 540.0, 
             info.compress_type = zipfile.ZIP_DEFLATED
             zf.writestr(info, data)
 
-        add("setup.sh", (TEMPLATES / "setup.sh").read_text().replace("__TORCH__", torch).encode(), 0o755)
+        setup = (TEMPLATES / "setup.sh").read_text().replace("__TORCH__", torch.split("==", 1)[1])
+        add("setup.sh", setup.encode(), 0o755)
         add("run_autograder", (TEMPLATES / "run_autograder").read_bytes(), 0o755)
         add("gradescope.json", (json.dumps(config, indent=1) + "\n").encode())
         add("requirements-grader.txt", ("\n".join(pins) + "\n").encode())
         for path, name in _sources():
             add(name, path.read_bytes())
+        for data, name in _fixtures():
+            add(name, data)
     return out
 
 
@@ -84,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--exercise", nargs="+", metavar="EX", help="grade only these exercises (default: all)")
     parser.add_argument("--budget", type=float, default=540.0,
                         help="wall seconds per submission (default 540: under Gradescope's 10 minutes)")
-    parser.add_argument("--memory-mb", type=int, default=DEFAULT_MEMORY_MB)
+    parser.add_argument("--memory-mb", type=int, default=GRADESCOPE_MEMORY_MB,
+                        help=f"memory the student's code may add (default {GRADESCOPE_MEMORY_MB} MB: what Gradescope's "
+                             "768 MB container leaves; benchmarks/results/gradescope.md)")
     parser.add_argument("--timeout", type=float, default=None, help="seconds per test, instead of each test's own")
     parser.add_argument("--public-only", action="store_true", help="leave out the hidden tests")
     parser.add_argument("--no-child-user", action="store_true",

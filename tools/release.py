@@ -96,14 +96,78 @@ def _copy_notebooks(dest: Path) -> list[str]:
     return names
 
 
-def _environment(dest: Path) -> None:
-    lines = (ROOT / "environment.txt").read_text().splitlines()
-    body = [line for line in lines if not line.startswith("#") or not re.search(r"make |pip install|-e \.", line)]
+# ---- Google Colab ----------------------------------------------------------------------------------------------------
+# COURSE_URL says where the bundle is published: the address of its zip (a course page, a release asset), or a GitHub
+# repository that holds the bundle's files (https://github.com/OWNER/REPO, or .../tree/BRANCH). The notebooks' set-up
+# cell fetches the zip from there on Colab; for a GitHub repository each notebook also gets an "Open in Colab" link.
+
+_GITHUB = re.compile(r"https://github\.com/(?P<owner>[\w.-]+)/(?P<repo>[\w.-]+?)(?:\.git)?"
+                     r"(?:/tree/(?P<tree>[\w./-]+?)|/archive/refs/heads/(?P<archive>[\w./-]+?)\.zip)?/?")
+COLAB_BADGE = "https://colab.research.google.com/assets/colab-badge.svg"
+
+
+def course_zip_url(course_url: str) -> str:
+    """The zip the set-up cell fetches: course_url itself, or a GitHub repository's archive of its branch."""
+    found = _GITHUB.fullmatch(course_url)
+    if found and not found["archive"]:
+        return (f"https://github.com/{found['owner']}/{found['repo']}/archive/refs/heads/"
+                f"{found['tree'] or 'main'}.zip")
+    if found or course_url.startswith(("https://", "http://", "file://")) and course_url.endswith(".zip"):
+        return course_url
+    raise ValueError(f"COURSE_URL {course_url!r} is neither the address of the bundle's zip (https://.../x.zip) nor "
+                     "a GitHub repository holding the bundle (https://github.com/OWNER/REPO)")
+
+
+def colab_link(course_url: str, notebook: str) -> str | None:
+    """The 'Open in Colab' address of notebooks/<notebook>.ipynb, where the bundle is a GitHub repository."""
+    found = _GITHUB.fullmatch(course_url)
+    if not found:
+        return None
+    branch = found["tree"] or found["archive"] or "main"
+    return (f"https://colab.research.google.com/github/{found['owner']}/{found['repo']}/blob/{branch}/notebooks/"
+            f"{notebook}.ipynb")
+
+
+def _publish_notebook(path: Path, course_url: str) -> None:
+    """Write COURSE_URL into the set-up cell, and the Colab link under the title."""
+    nb = json.loads(path.read_text())
+    for cell in nb["cells"]:
+        if "setup" in cell.get("metadata", {}).get("tags", []):
+            source = "".join(cell["source"])
+            if source.count('COURSE_URL = ""') != 1:
+                raise ValueError(f"{path.name}: its set-up cell has no `COURSE_URL = \"\"` line to fill in")
+            cell["source"] = source.replace('COURSE_URL = ""', f"COURSE_URL = {json.dumps(course_zip_url(course_url))}")
+    link = colab_link(course_url, path.stem)
+    if link:
+        title = next(c for c in nb["cells"] if c["cell_type"] == "markdown")
+        title["source"] = "".join(title["source"]).rstrip() + f"\n\n[![Open In Colab]({COLAB_BADGE})]({link})"
+    path.write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
+
+
+def _colab_section(course_url: str | None, names: list[str]) -> str:
+    if not course_url:
+        return ""
+    lines = ["## Google Colab", "",
+             "The notebooks run on Google Colab too. Each one's first cell keeps the course in your Google Drive",
+             "(`MyDrive/ddpg-course/`, fetched there the first time, so your exercises survive Colab's machine being",
+             "wiped) and installs Pymunk, the one package Colab lacks. Notebook 00 says how to edit your exercises",
+             "there.", ""]
+    links = [(name, colab_link(course_url, name)) for name in names]
+    if all(link for _, link in links):
+        lines += [f"- [{name}]({link})" for name, link in links]
+    else:
+        lines.append("Upload a notebook to Colab (File > Upload notebook) and run its first cell.")
+    return "\n".join(lines) + "\n"
+
+
+def environment_text() -> str:
+    """The bundle's environment.txt: the course's pins, under a header about the bundle's own set-up."""
+    pins = (ROOT / "environment.txt").read_text().split("\n\n", 1)[1]  # everything after the course's header
     header = ["# The pinned environment of the course (pip requirements format).",
-              "# Install with:  python3 -m venv .venv && .venv/bin/pip install -r environment.txt   (or: make setup)"]
-    while body and body[0].startswith("# The pinned environment"):
-        body.pop(0)
-    (dest / "environment.txt").write_text("\n".join(header + body) + "\n")
+              "# Install with:  python3 -m venv .venv && .venv/bin/pip install -r environment.txt   (or: make setup;",
+              "# README.md gives the Windows commands). Prebuilt wheels for Python 3.10 to 3.14 on Linux x86_64,",
+              "# macOS arm64 and Windows x86_64; a marker picks a version per Python where one cannot serve all."]
+    return "\n".join(header) + "\n\n" + pins
 
 
 def _torch_pin() -> str:
@@ -285,12 +349,15 @@ def reference_runs(dest: Path, budget: str = "default", cache: Path = REFERENCE_
 
 
 def build(out: Path, train_reference_runs: bool = True, reference_budget: str = "default",
-          reference_cache: Path = REFERENCE_CACHE) -> Path:
+          reference_cache: Path = REFERENCE_CACHE, course_url: str | None = None) -> Path:
     """Write the bundle to out/student/ (replacing it). Returns that folder.
 
     train_reference_runs: train (or take from reference_cache) the runs of notebooks/reference_runs.json and ship
     their metrics in reference_results/; reference_budget "ci" trains them on the notebooks' CI budget (for tests).
+    course_url: where the bundle will be published (see COURSE_URL above), for Colab.
     """
+    if course_url:
+        course_zip_url(course_url)  # refuse a bad address before building anything
     bundle = out / "student"
     if bundle.exists():
         shutil.rmtree(bundle)
@@ -308,7 +375,10 @@ def build(out: Path, train_reference_runs: bool = True, reference_budget: str = 
         indent=1) + "\n")
     edition.build(ROOT / "ddpg_ref", bundle / "ddpg_ref")
     names = _copy_notebooks(bundle / "notebooks")
-    _environment(bundle)
+    if course_url:
+        for name in names:
+            _publish_notebook(bundle / "notebooks" / f"{name}.ipynb", course_url)
+    (bundle / "environment.txt").write_text(environment_text())
     runs = reference_runs(bundle, reference_budget, reference_cache) if train_reference_runs else []
     needs = notebooks_needing_full_reference(bundle / "notebooks")
     fallback = notebooks_with_fallback(bundle / "notebooks")
@@ -317,6 +387,7 @@ def build(out: Path, train_reference_runs: bool = True, reference_budget: str = 
     hidden = sum(t.points for t in everything if t.hidden)
     readme = readme.replace("__EXERCISES__", _exercise_table()).replace("__TORCH__", _torch_pin())
     readme = readme.replace("__HIDDEN__", f"{hidden:g} of the {sum(t.points for t in everything):g} points")
+    readme = readme.replace("__COLAB__", _colab_section(course_url, names))
     readme = readme.replace("__LIMITATIONS__", _limitations(needs, fallback)).rstrip() + "\n"
     (bundle / "README.md").write_text(readme)
     shutil.copy2(TEMPLATES / "student_Makefile", bundle / "Makefile")
@@ -443,6 +514,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference-budget", choices=REFERENCE_BUDGETS, default="default",
                         help="train the reference runs at the notebooks' default budget (what students get) or at "
                              "their CI budget (a few hundred steps, for tests); default: default")
+    parser.add_argument("--course-url", help="where the bundle will be published, for Google Colab: its zip's address, "
+                                             "or a GitHub repository holding it (default: $COURSE_URL)")
     parser.add_argument("--reference-cache", type=Path, default=REFERENCE_CACHE,
                         help="where trained reference runs are kept (default build/reference_results/)")
     args = parser.parse_args(argv)
@@ -450,7 +523,8 @@ def main(argv: list[str] | None = None) -> int:
         problems = verify(args.verify)
     else:
         bundle = build(args.out, train_reference_runs=not args.no_reference_results,
-                       reference_budget=args.reference_budget, reference_cache=args.reference_cache)
+                       reference_budget=args.reference_budget, reference_cache=args.reference_cache,
+                       course_url=args.course_url or os.environ.get("COURSE_URL") or None)
         problems = verify(bundle)
         if not problems and not args.no_zip:
             path = zip_bundle(bundle, args.out / "student.zip")
