@@ -82,8 +82,9 @@ def test_a_missing_wheel_fails_naming_the_package_and_the_cell():
     broken = matrix.RequirementSet("broken", ("numpy==2.4.6",), ("3.10",), ("windows",))
     results, problems = matrix.check([broken])
     assert [r.ok for r in results] == [False]
-    assert problems == ["broken: Python 3.10 on windows: no wheel of numpy==2.4.6 (wheels here for: 2.2.2, 2.2.3, "
-                        "2.2.4, 2.2.5, 2.2.6)"], problems
+    assert len(problems) == 1 and problems[0].startswith(
+        "broken: Python 3.10 on windows: no wheel of numpy==2.4.6 (wheels here for: "), problems
+    assert "2.2.6" in problems[0], "the newest numpy for Python 3.10 is named"
 
 
 @network

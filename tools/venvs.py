@@ -5,6 +5,7 @@
                                           at its pin); then the reference's tests and notebook 01
     python -m tools.venvs colab           build/venvs/colab: Python 3.13 with Google Colab's versions (torch 2.11,
                                           gymnasium 1.3.0, numpy 2.1.3, no pymunk); then tests/test_colab.py there
+                                          (which installs pymunk as the set-up cell does) and the reference's tests
     ... -- ARGS                           anything after -- goes to pytest instead of the default selection
 
 (`make test-python V=3.10`, `make test-lowest` and `make test-colab` run these.) A venv is built once and rebuilt
@@ -146,8 +147,11 @@ def main(argv: list[str] | None = None) -> int:
             # Colab has no pymunk: take away the one a previous run's set-up cell installed, so this one must too
             subprocess.run([str(venv_python(venv)), "-m", "pip", "uninstall", "--quiet", "--yes", "pymunk"],
                            capture_output=True)
-            return run(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider", *(extra or ["tests/test_colab.py"])],
+            code = run(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider", *(extra or ["tests/test_colab.py"])],
                        env={"COLAB_PUBLISHED": str(published)})
+            if code == 0 and extra is None:  # and the reference itself on Colab's torch (pymunk is there by now)
+                code = run(venv, ["-m", "pytest", "-q", "-p", "no:cacheprovider", *REFERENCE_TESTS])
+            return code
     except (VenvError, subprocess.CalledProcessError) as e:
         print(f"venvs: {e}", file=sys.stderr)
         return 2
