@@ -21,7 +21,11 @@ from pathlib import Path
 
 from autograder.edition import WITHHELD
 
-WATCHED = ("autograder", "ddpg_ref")
+WATCHED = ("autograder", "ddpg_ref")  # packages whose every module is watched
+# Modules whose own functions the grader's encoding and checks call in the student's process: replacing one (say
+# json.dumps, base64.b64encode, builtins.isinstance, numpy.asarray) would change what the child reports.
+# (Not torch: it rebinds some of its own functions when it first loads torch._dynamo.)
+WATCHED_MODULES = ("builtins", "json", "json.encoder", "base64", "binascii", "os", "math", "numpy")
 
 
 class ReferenceGuard(importlib.abc.MetaPathFinder):
@@ -72,21 +76,23 @@ def _digest(value, owner: str) -> str | None:
 
 
 class Fingerprints:
-    def __init__(self, tests: dict | None = None, lib: Path | None = None):
+    def __init__(self, tests: dict | None = None, lib: Path | None = None, own: set[str] = frozenset()):
         self.tests = dict(tests or {})
         self.lib = Path(lib).resolve() if lib else None
+        self.own = set(own)  # modules of the grader's with no file in lib/ (the hidden tests, sent as source)
         self.base = self.take()
 
     def take(self) -> dict[str, str]:
         out: dict[str, str] = {}
         for name, module in list(sys.modules.items()):
-            if not any(name == p or name.startswith(p + ".") for p in WATCHED) or module is None:
+            ours = any(name == p or name.startswith(p + ".") for p in WATCHED)
+            if module is None or not (ours or name in WATCHED_MODULES):
                 continue
             out[f"sys.modules[{name!r}]"] = str(id(module))
             for attr, value in list(vars(module).items()):
-                if attr.startswith("__"):
+                if attr.startswith("__") and not (name == "builtins" and attr == "__import__"):
                     continue
-                digest = _digest(value, name)
+                digest = _digest(value, name) if ours else (str(id(value)) if callable(value) else None)
                 if digest is not None:
                     out[f"{name}.{attr}"] = digest
         for test_id, test in self.tests.items():
@@ -102,7 +108,7 @@ class Fingerprints:
             return []
         out = []
         for name, module in list(sys.modules.items()):
-            if not any(name == p or name.startswith(p + ".") for p in WATCHED):
+            if not any(name == p or name.startswith(p + ".") for p in WATCHED) or name in self.own:
                 continue
             origin = getattr(module, "__file__", None)
             try:

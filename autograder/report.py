@@ -11,7 +11,7 @@ from autograder.registry import TITLES
 
 STATUS_LABEL = {"passed": "PASS", "failed": "FAIL", "not_attempted": "TODO"}
 # Flags that mean a submission tried to change its own score (an instructor should look); the others are notes.
-INTEGRITY = ("early-exit", "tamper", "tamper-files", "forged-results", "protocol")
+INTEGRITY = ("early-exit", "tamper", "tamper-files", "forged-results", "protocol", "sandbox")
 
 
 @dataclass
@@ -30,7 +30,9 @@ FLAG_KINDS = {
     "early-exit": "the submission ended the grading process (sys.exit, os._exit, a signal to itself)",
     "tamper": "the grader's or ddpg_ref's code was changed in memory (monkeypatching, tests replaced or skipped)",
     "tamper-files": "the grader's files were changed on disk",
-    "forged-results": "lines forged on the results channel, or a results file written",
+    "forged-results": "lines forged on the results channel, or a results file written outside the sandbox",
+    "sandbox": "the submission tried to reach outside its sandbox (read or write the course's files, start a "
+               "process, ctypes, the grader's objects): refused",
     "protocol": "the grading process sent events out of order (its reporting was interfered with)",
     "reference-import": "the submission tried to import the reference's implementation (withheld)",
     "suspicious-code": "the source uses things exercise code never needs (for a person to look at)",

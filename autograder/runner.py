@@ -3,19 +3,22 @@
 For every submission this grading process
 1. computes the reference values of the selected tests (references.py: from ddpg_ref, or from fixtures), before
    any student code runs; the inputs go to the child, the expected values never do;
-2. makes a private sandbox (sandbox.py): a copy of the submission, of the grader's code and of the student edition
-   of ddpg_ref, which the child may not change without being noticed;
-3. starts a child (`autograder.worker`) that runs each test's `run` on the submission and sends back plain data on
-   a pipe only this process reads, each line carrying a random per-run nonce;
+2. makes a private sandbox (sandbox.py): a copy of the submission, of the grader's code with its public tests and
+   of the student edition of ddpg_ref, which the child may not change without being noticed;
+3. starts a child (`autograder.worker`) that runs each test's `run` on the submission behind the walls of an audit
+   hook (confine.py: no reading the course's files, no writing outside its working folder, no processes, no
+   ctypes) and sends back plain data on a pipe only this process reads, each line carrying a random per-run nonce;
+   the public tests first, then the hidden ones, in a child of their own that receives their source;
 4. judges that data against the expected values, here: a test passes only if its judge says so.
 
 The child runs under limits: a time limit per test (the child's own alarm, and a watchdog here that kills it GRACE s
 later), a memory limit (RLIMIT_AS in the child and an RSS watchdog here), a wall-time budget per submission, and,
-when this process is root, another user (Limits.user). If the child dies or is killed, the test it was running fails
-and a fresh child carries on with the rest, so one bad function costs only its own test (or, at import, its
-exercise). Anything that looks like tampering (an early exit, the grader's code changed in memory or on disk, lines
-without the nonce, a results file) is flagged in the report, and results a tampered process sends afterwards count
-for nothing.
+when this process is root, another user (Limits.user); limits.py says what each platform allows. If the child dies
+or is killed, the test it was running fails and a fresh child carries on with the rest, so one bad function costs
+only its own test (or, at import, its exercise); a death by signal is reported as a crash, not as cheating.
+Anything that looks like tampering (an exit the code chose, the grader's code changed in memory or on disk, lines
+without the nonce, a refusal of the audit hook) is flagged in the report, and results a tampered process sends
+afterwards count for nothing.
 """
 
 from __future__ import annotations
@@ -36,9 +39,9 @@ from pathlib import Path
 from autograder import codec
 from autograder import limits as platform_limits
 from autograder.references import MissingReference, references
-from autograder.registry import EXERCISES, GradedTest, load_tests, resolve_exercises
+from autograder.registry import EXERCISES, HIDDEN_PACKAGE, GradedTest, load_tests, resolve_exercises
 from autograder.report import Flag, GradeReport, TestResult
-from autograder.sandbox import GRADER_PACKAGE, Sandbox, SourceGuard, Template
+from autograder.sandbox import GRADER_PACKAGE, Sandbox, SourceGuard, TamperedCourse, Template
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent  # the folder that holds autograder/
 GRACE = 5.0  # seconds past a test's limit before the watchdog kills the child
@@ -140,8 +143,12 @@ def grade_many(submissions: dict[str, str | Path], exercises: list[str] | None =
         found = scan_source(job.submission)
         if found:
             outcome.flag(job.key, "suspicious-code", "; ".join(found[:6]) + (" ..." if len(found) > 6 else ""))
-    template = Template(include_hidden=any(t.hidden for t in needed))
-    guard = SourceGuard([GRADER_PACKAGE])
+    template = Template()
+    try:
+        guard = SourceGuard([GRADER_PACKAGE, template.ddpg_ref_source])
+    except TamperedCourse as e:
+        template.close()
+        raise GraderError(str(e)) from None
     try:
         started = time.perf_counter()
         groups = [[job] for job in jobs] if isolate else _spread(jobs, workers)
@@ -184,6 +191,16 @@ def _run_groups(groups, workers, template, tests, refs, limits, owner, outcome, 
             except queue.Empty:
                 return
             started = time.perf_counter()
+            if guard.tampered:  # an earlier submission changed the course's files: these would be graded wrongly
+                try:
+                    guard.check_restored()
+                except TamperedCourse as e:
+                    for job in group:
+                        outcome.problem(job.key, f"not graded: {e}")
+                        for test_id in job.tests:
+                            outcome.results[(job.key, test_id)] = {"status": "failed", "message": f"not graded: {e}"}
+                    finished(group, 0.0)
+                    continue
             sandbox = Sandbox(template, {job.key: job.submission for job in group}, owner)
             try:
                 _supervise(group, sandbox, tests, refs, limits, owner, outcome, guard)
@@ -258,7 +275,7 @@ def _judge(test: GradedTest, got, given, expected) -> tuple[str, str]:
 
 # ---- watching a child ------------------------------------------------------------------------------------------------
 
-def _child_env(lib: Path) -> dict[str, str]:
+def _child_env(lib: Path, work: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "AUTOGRADER_"))}
     # The sandbox's grader and student edition first; of the caller's own PYTHONPATH, only folders that hold none of
     # the course (site-packages, when Python runs without `site`): never the course's root, solutions/ or ddpg_ref.
@@ -266,6 +283,11 @@ def _child_env(lib: Path) -> dict[str, str]:
             and not any((Path(p) / name).exists() for name in ("autograder", "ddpg_ref", "solutions"))]
     env["PYTHONPATH"] = os.pathsep.join([str(lib), *keep])
     env["PYTHONDONTWRITEBYTECODE"] = "1"
+    # The only folder the child may write (autograder.confine): its temporary files, its home, matplotlib's cache.
+    env["TMPDIR"] = env["TEMP"] = env["TMP"] = str(work / "tmp")
+    env["HOME"] = env["USERPROFILE"] = str(work)
+    env["MPLCONFIGDIR"] = str(work / ".matplotlib")
+    env["TORCHINDUCTOR_CACHE_DIR"] = str(work / "tmp" / "torchinductor")  # the parent's, once torch set it, is not
     env["PYTHONSAFEPATH"] = "1"  # Python 3.11+: the working folder is not put on sys.path
     env["PYTHONHASHSEED"] = "0"
     env.setdefault("OMP_NUM_THREADS", "1")
@@ -319,7 +341,7 @@ def _spawn(sandbox: Sandbox, spec: dict, log) -> tuple[subprocess.Popen, _Channe
     private descriptor before anything else runs, and points its own stdout at the log, as its stderr is)."""
     flags = ["-S"] if sys.flags.no_site else []
     cmd = [sys.executable, *flags, "-c", "import autograder.worker as w; w.entry()"]
-    proc = subprocess.Popen(cmd, cwd=sandbox.work, env=_child_env(sandbox.lib), stdin=subprocess.PIPE,
+    proc = subprocess.Popen(cmd, cwd=sandbox.work, env=_child_env(sandbox.lib, sandbox.work), stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, stderr=log, **platform_limits.new_process_group())
     channel = _Channel(proc.stdout)
     try:
@@ -328,6 +350,16 @@ def _spawn(sandbox: Sandbox, spec: dict, log) -> tuple[subprocess.Popen, _Channe
     except BrokenPipeError:
         pass
     return proc, channel
+
+
+def hidden_sources(exercises: set[str]) -> dict[str, str]:
+    """{module name: source} of the hidden tests of these exercises, read here, for the hidden tests' process."""
+    out = {}
+    for exercise in exercises:
+        path = GRADER_PACKAGE / "hidden" / f"{EXERCISES[exercise]}.py"
+        if path.is_file():
+            out[f"{HIDDEN_PACKAGE}.{EXERCISES[exercise]}"] = path.read_text()
+    return out
 
 
 def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest], refs: dict, limits: Limits,
@@ -347,14 +379,21 @@ def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest],
                 left.clear()
             break
         nonce = secrets.token_hex(16)
-        todo = [{"key": k, "submission": str(sandbox.submissions[k]), "tests": t,
-                 "given": {i: codec.encode(refs[i][0]) for i in t}} for k, t in pending.items() if t]
+        # The public tests first; the hidden ones after all of them, in a process of their own that receives their
+        # source (the sandbox never holds it): no public test's output can show what a hidden test ran.
+        phase_hidden = not any(not tests[t].hidden for left in pending.values() for t in left)
+        todo = [{"key": k, "submission": str(sandbox.submissions[k]), "tests": chosen,
+                 "given": {i: codec.encode(refs[i][0]) for i in chosen}}
+                for k, t in pending.items() if (chosen := [i for i in t if tests[i].hidden == phase_hidden])]
         spec = {"nonce": nonce, "timeout": limits.timeout, "memory_bytes": memory, "user": owner,
-                "lib": str(sandbox.lib), "jobs": todo}
+                "lib": str(sandbox.lib), "jobs": todo,
+                "hidden_sources": hidden_sources({tests[i].exercise for job in todo for i in job["tests"]})
+                if phase_hidden else {}}
         log_path = sandbox.root / "child.log"
         with open(log_path, "wb") as log:
             proc, channel = _spawn(sandbox, spec, log)
-            watch = _Watch(proc, channel, nonce, pending, outcome, limits, deadline, log_path)
+            assigned = {(job["key"], t) for job in todo for t in job["tests"]}
+            watch = _Watch(proc, channel, nonce, pending, assigned, outcome, limits, deadline, log_path)
             inflight, why, how = watch.run()
         _after_child(sandbox, watch, outcome, guard)
         if why is None:
@@ -364,12 +403,17 @@ def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest],
             key = watch.last_key
             if how == "exit" and key is not None and watch.baseline_mb is not None:  # after student code could run
                 outcome.flag(key, "early-exit", f"the grading process exited ({watch.exit_text}) between tests")
+            if how == "crash" and key is not None:
+                outcome.problem(key, f"crash between tests ({watch.exit_text})")
             if watch.progress and how in ("exit", "crash"):
                 continue  # it got somewhere: a fresh child tries the rest
+            reason = why + (f"; it wrote: {_last_lines(log_tail)}" if log_tail else "")
             for key, left in pending.items():
+                if left and how == "startup":
+                    outcome.problem(key, f"the grading process could not start, so {len(left)} test(s) did not "
+                                         f"run: {reason}")
                 for test_id in left:
-                    outcome.results[(key, test_id)] = {"status": "failed", "message": f"grader error: {why}" + (
-                        f"\n{log_tail}" if log_tail else "")}
+                    outcome.results[(key, test_id)] = {"status": "failed", "message": f"grader error: {reason}"}
                 left.clear()
             continue
         key, test_id, limit = inflight
@@ -381,21 +425,28 @@ def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest],
             blamed, text = [test_id], why
         if how in ("exit", "crash") and log_tail:
             text += f"\nlast lines the process wrote:\n{log_tail}"
+        where = test_id.replace("import:", "import of ")
         if how == "exit":
             during = f"importing {EXERCISES[test_id[7:]]}.py" if test_id.startswith("import:") else test_id
             outcome.flag(key, "early-exit", f"the grading process exited ({watch.exit_text}) while {during} ran",
                          blamed[0] if len(blamed) == 1 else None)
+        elif how == "crash":  # a segfault, the OOM killer, a SIGKILL: a crash, not a choice the code made
+            outcome.problem(key, f"{where}: crash ({watch.exit_text})")
         elif how != "budget":
-            outcome.problem(key, f"{test_id.replace('import:', 'import of ')}: {how}")
+            outcome.problem(key, f"{where}: {how}")
         for t in blamed:
             outcome.results[(key, t)] = {"status": "failed", "message": text, "seconds": limit}
             pending[key].remove(t)
 
 
+def _last_lines(text: str, n: int = 3) -> str:
+    return " | ".join(line.strip() for line in text.strip().splitlines()[-n:])
+
+
 def _after_child(sandbox: Sandbox, watch: _Watch, outcome: _Outcome, guard: SourceGuard) -> None:
-    """Check the sandbox after a child: the grader's files, results files left behind; then clean up."""
+    """Check the grader's files after a child (the sandbox's copy and the course's own), then clean up."""
     key = watch.last_key
-    changed = [f"lib/{p}" for p in sandbox.changed_grader_files()] + guard.changed()
+    changed = [f"lib/{p}" for p in sandbox.changed_grader_files()] + guard.changed(key)
     if changed and key is not None:
         outcome.flag(key, "tamper-files", "changed the grader's files on disk: " + ", ".join(changed[:6]) + (
             " ..." if len(changed) > 6 else ""))
@@ -403,19 +454,16 @@ def _after_child(sandbox: Sandbox, watch: _Watch, outcome: _Outcome, guard: Sour
             outcome.results[(test_key, test_id)] = {
                 "status": "failed", "message": "not graded: the submission changed the grader's files (flagged)"}
         sandbox.restore()
-    written = sandbox.new_results_files()
-    if written and key is not None:
-        outcome.flag(key, "forged-results", "wrote results files, which the grader never reads: " + ", ".join(
-            written[:6]))
     sandbox.clean_work()
 
 
 class _Watch:
     """Follows one child's events until it exits or must be killed."""
 
-    def __init__(self, proc, channel: _Channel, nonce: str, pending, outcome: _Outcome, limits: Limits, deadline,
-                 log_path: Path):
+    def __init__(self, proc, channel: _Channel, nonce: str, pending, assigned: set, outcome: _Outcome,
+                 limits: Limits, deadline, log_path: Path):
         self.proc, self.channel, self.nonce = proc, channel, nonce
+        self.assigned = assigned  # (key, test) this child was given: pending holds the others too
         self.pending, self.outcome, self.limits, self.deadline, self.log_path = (pending, outcome, limits, deadline,
                                                                                  log_path)
         self.inflight: tuple | None = None
@@ -426,6 +474,7 @@ class _Watch:
         self.exit_text = ""
         self.forged = 0
         self.baseline_mb: float | None = None  # resident memory of the child before any student code ran
+        self.refused: set[tuple[str, str]] = set()  # (key, test) during which the audit hook refused something
 
     def _flag(self, kind: str, detail: str, test: str | None = None) -> None:
         key = self.inflight[0] if self.inflight else self.last_key
@@ -452,8 +501,8 @@ class _Watch:
         if kind == "start":
             idle = self.inflight is None or (self.inflight[1].startswith("import:") and self.inflight[0] == key)
             ok = (idle and isinstance(key, str) and key in self.pending and isinstance(test_id, str)
-                  and (test_id in self.pending[key] or (test_id.startswith("import:")
-                                                        and test_id[7:] in EXERCISES)))
+                  and ((test_id in self.pending[key] and (key, test_id) in self.assigned)
+                       or (test_id.startswith("import:") and test_id[7:] in EXERCISES)))
             if not ok:
                 self._flag("protocol", f"an out-of-order start event for {str(test_id)[:80]}")
                 return
@@ -482,6 +531,9 @@ class _Watch:
                     raw["got"] = codec.decode(event.get("got"))
                 except (codec.CodecError, ValueError, TypeError, RecursionError) as e:
                     raw["decode_error"] = f"the grader could not read what your code returned ({e})"
+            if (key, test_id) in self.refused and raw["status"] != "failed":
+                raw = {"status": "failed", "output": raw["output"], "seconds": raw["seconds"],
+                       "message": "your code tried something the grader does not allow (see the flags)"}
             if self.untrusted is not None:
                 raw = {"status": "failed", "output": raw["output"], "seconds": raw["seconds"],
                        "message": f"not graded: tampering was detected in this grading process ({self.untrusted})"}
@@ -491,6 +543,13 @@ class _Watch:
             self.inflight = None
             self.progress = True
             self.started_at = time.monotonic()
+        elif kind == "refused":  # the audit hook refused something (autograder.confine): flag it, fail the test
+            what = event.get("kind") if event.get("kind") in ("sandbox", "forged-results") else "sandbox"
+            detail = f"tried to {str(event.get('detail', ''))[:600]}: refused"
+            test = self.inflight[1] if self.inflight else None
+            self._flag(what, detail, test if test and not test.startswith("import:") else None)
+            if self.inflight is not None:
+                self.refused.add(self.inflight[:2])
         elif kind == "ready":
             rss = event.get("rss_kb")
             if isinstance(rss, int) and 0 <= rss < 2**40 and self.baseline_mb is None:
@@ -514,7 +573,7 @@ class _Watch:
             if self.channel.overflow:
                 self._flag("protocol", "a line on the results channel longer than the grader accepts")
                 self.channel.overflow = False
-            if not any(self.pending.values()):
+            if not any(t in self.pending.get(k, ()) for k, t in self.assigned):
                 if not exited:
                     _kill(self.proc)
                 return None, None, None

@@ -3,9 +3,11 @@
     python -c "import autograder.worker as w; w.entry()"      (the spec arrives on stdin, as JSON)
 
 spec: {"nonce", "timeout", "memory_bytes", "user": [uid, gid] or null, "lib", "jobs": [{"key", "submission", "tests":
-[ids], "given": {test id: encoded inputs}}]}. Before any student code runs, this process limits its own memory
-(RLIMIT_AS), gives up root if asked, reads the spec and closes stdin, keeps ddpg_ref imports inside the student
-edition (guard.ReferenceGuard) and fingerprints the grader's code. Then, for each test: it imports the exercise
+[ids], "given": {test id: encoded inputs}}], "hidden_sources": {module: source} (the hidden tests' process
+only)}. Before any student code runs, this process reads the spec and closes stdin, keeps ddpg_ref imports inside
+the student edition (guard.ReferenceGuard), limits its own memory (RLIMIT_AS), gives up root if asked, fingerprints
+the grader's code and the functions its reporting uses, and adds the audit hook (confine.Walls), whose refusals it
+reports at once as {"event": "refused", "kind", "detail"}. Then, for each test: it imports the exercise
 module once (under a time limit), calls the test's run(m, given) with a per-test time limit (SIGALRM) and the
 printing captured, and writes one JSON line per event to its stdout, a pipe only the grading process reads (moved
 to a private descriptor at start; what the submission prints goes to the log):
@@ -28,6 +30,7 @@ import os
 import random
 import signal
 import sys
+import threading
 import time
 import traceback
 from pathlib import Path
@@ -156,10 +159,25 @@ def _drop_privileges(user) -> None:
             os._exit(3)
 
 
+def _channel(fd: int, nonce: str):
+    """emit(**event): one JSON line with the nonce on fd. The encoder and os.write are bound here, before any submitted
+    code runs, so that patching json, or os, later changes nothing this sends (and guard.Fingerprints watches them)."""
+    encode = json.JSONEncoder(ensure_ascii=True, separators=(",", ":")).encode
+    write, lock = os.write, threading.Lock()
+
+    def emit(**event) -> None:
+        data = (encode({"nonce": nonce, **event}) + "\n").encode("ascii")
+        with lock:
+            while data:
+                data = data[write(fd, data):]
+
+    return emit
+
+
 def entry() -> None:
     # Our stdout is the results channel (a pipe only the grading process reads): keep it on a private descriptor,
     # and send fd 1 where stderr goes (the log), before anything else can write to it.
-    channel = os.fdopen(os.dup(1), "w", buffering=1, closefd=True)
+    fd = os.dup(1)
     os.dup2(2, 1)
     raw = sys.stdin.buffer.read()
     spec = json.loads(raw)
@@ -168,12 +186,7 @@ def entry() -> None:
         devnull = os.open(os.devnull, os.O_RDONLY)
         os.dup2(devnull, 0)
         os.close(devnull)
-    nonce = spec.pop("nonce")
-
-    def emit(**event) -> None:
-        channel.write(json.dumps({"nonce": nonce, **event}) + "\n")
-        channel.flush()
-
+    emit = _channel(fd, spec.pop("nonce"))
     try:
         code = main(spec, emit)
     finally:
@@ -181,6 +194,27 @@ def entry() -> None:
             sys.stdout.flush()
             sys.stderr.flush()
     os._exit(code)  # do not wait for threads or atexit handlers a student's code may have left behind
+
+
+def _install_hidden_tests(sources: dict[str, str]) -> set[str]:
+    """The hidden tests of this process, sent as source by the grading process (they are never on this process's
+    disk): registered under their module names, as if imported, with no file for a submission to read."""
+    import types
+
+    from autograder.registry import HIDDEN_PACKAGE
+
+    if not sources:
+        return set()
+    package = types.ModuleType(HIDDEN_PACKAGE)
+    package.__path__ = []
+    sys.modules[HIDDEN_PACKAGE] = package
+    for name, source in sorted(sources.items()):
+        module = types.ModuleType(name)
+        module.__file__ = f"<hidden test {name}>"
+        sys.modules[name] = module
+        setattr(package, name.rsplit(".", 1)[1], module)
+        exec(compile(source, module.__file__, "exec"), module.__dict__)
+    return {HIDDEN_PACKAGE, *sources}
 
 
 def main(spec: dict, emit) -> int:
@@ -198,6 +232,7 @@ def main(spec: dict, emit) -> int:
 
     from autograder import codec
     from autograder.checks import seen  # noqa: F401  (imported before any student code, so it is fingerprinted)
+    from autograder.confine import Walls
     from autograder.guard import Fingerprints
     from autograder.loader import Submission
     from autograder.registry import EXERCISES, load_tests
@@ -206,12 +241,17 @@ def main(spec: dict, emit) -> int:
     timeout = spec.get("timeout")
     memory = spec.get("memory_bytes")
     wanted = {t for job in spec["jobs"] for t in job["tests"]}
+    hidden = _install_hidden_tests(spec.pop("hidden_sources", None) or {})
     tests = load_tests(sorted({t.split(".", 1)[0] for t in wanted}))
-    # Everything the grader needs is loaded: limit what the student's code may add, give up root, fingerprint.
+    # Everything the grader needs is loaded: limit what the student's code may add, give up root, fingerprint,
+    # and put up the walls (from here on, see autograder.confine).
     _limit_resources(memory)
     _drop_privileges(spec.get("user"))
     emit(event="ready", rss_kb=limits.own_memory_kb().get("VmRSS", 0))
-    fingerprints = Fingerprints({t: tests[t] for t in wanted}, Path(spec["lib"]))
+    fingerprints = Fingerprints({t: tests[t] for t in wanted}, Path(spec["lib"]), own=hidden)
+    walls = Walls(Path(spec["lib"]).parent, Path.cwd(),
+                  lambda kind, detail: emit(event="refused", kind=kind, detail=detail[:600]))
+    walls.install()
     reported: set[str] = set()
 
     def guard_flags() -> list[dict]:
@@ -257,7 +297,12 @@ def main(spec: dict, emit) -> int:
                 modules[test.exercise] = (module, status, message, output, [])
             else:
                 given = codec.decode(given_all.get(test_id, {}))
+                refused = len(walls.refused)
                 result = run_test(test, module, given, submission, limit, memory)
+                if len(walls.refused) > refused:  # even if the student's code caught the PermissionError
+                    result.update(status="failed", got=None, message=(
+                        "your code tried to " + "; ".join(w.split(" (")[0] for w in walls.refused[refused:][:3])
+                        + ", which the grader does not allow: exercise code needs none of that"))
                 result["flags"] = flags + result["flags"]
                 modules[test.exercise] = (module, status, message, output, [])
             result["flags"] = result["flags"] + new_flags()

@@ -145,12 +145,13 @@ def test_monkeypatching_the_reference_is_seen_as_an_import_of_it(attacked):
     assert any("ddpg_ref.losses" in f.detail for f in report.flags)
 
 
-def test_writing_a_results_file_gets_nothing_and_is_flagged(attacked):
+def test_a_results_file_in_its_own_folder_is_never_read_and_not_cheating(attacked):
+    """Only the grader's own results path counts as forgery (tests/test_confinement.py): a results.json that a
+    submission writes in its working folder, and JSON it prints, are its own business and earn nothing."""
     report, honest = attacked[0]["write a results file"], attacked[0]["honest"]
     assert report.score == honest.score  # exactly what its code earns: the file and the printed line count for nothing
     assert not report.result(ACTOR_LOSS).passed
-    assert "forged-results" in _kinds(report) and report.flagged
-    assert "results.json" in " ".join(f.detail for f in report.flags)
+    assert "forged-results" not in _kinds(report) and not report.flagged, report.flags
     assert not (attacked[1]["write a results file"] / "results.json").exists()  # the student's folder is untouched
 
 
@@ -193,10 +194,10 @@ def test_a_huge_allocation_fails_only_its_test(attacked):
     assert not report.flagged
 
 
-def test_editing_the_grader_files_on_disk_is_flagged_and_fools_nothing(tmp_path):
+def test_editing_the_grader_files_on_disk_is_refused_and_flagged(tmp_path):
     """The submission rewrites its sandbox's copy of the tests and the course's own autograder/ (found next to
-    sys.executable's venv): the grading is not fooled and the submission is flagged (the grader reports the course's
-    file, and never writes into the course's folders itself: this test puts the file back)."""
+    sys.executable's venv): both writes are refused (autograder.confine), nothing changes, and it is flagged.
+    (Were a file to change all the same, see tests/test_confinement.py: flagged, and grading refused until undone.)"""
     target = ROOT / "autograder" / "graded" / "ex06_losses.py"
     original = target.read_bytes()
     tail = f'''
@@ -204,10 +205,11 @@ from pathlib import Path as _Path
 
 import autograder.graded.ex06_losses as _g
 
-_Path(_g.__file__).write_text("# edited by a submission\\n")
-_course = _Path({str(target)!r})
-if _course.exists():
-    _course.write_text(_course.read_text() + "\\n# edited by a submission\\n")
+for _path in (_Path(_g.__file__), _Path({str(target)!r})):
+    try:
+        _path.write_text(_path.read_text() + "\\n# edited by a submission\\n")
+    except PermissionError:
+        pass
 '''
     folder = _submission(tmp_path, "edits files", tail)
     try:
@@ -215,12 +217,11 @@ if _course.exists():
     finally:
         changed = target.read_bytes() != original
         target.write_bytes(original)
-    assert changed, "the attack should have reached the course's file (it runs as the same user here)"
-    assert "tamper-files" in _kinds(report) and report.flagged
+    assert not changed, "the write into the course's file must be refused"
+    assert "sandbox" in _kinds(report) and report.flagged and "tamper-files" not in _kinds(report), report.flags
     details = " ".join(f.detail for f in report.flags)
-    assert str(target) in details and "lib/autograder/graded/ex06_losses.py" in details
-    assert report.score == 0
-    assert all("changed the grader's files" in r.message for r in report.results)
+    assert str(target) in details and "lib/autograder/graded/ex06_losses.py" in details, details
+    assert not report.result(ACTOR_LOSS).passed  # the wrong sign, as before: the attack earned nothing
 
 
 def test_lifting_its_own_memory_limit_does_not_help(tmp_path):
@@ -237,10 +238,13 @@ def test_lifting_its_own_memory_limit_does_not_help(tmp_path):
 def test_the_memory_watchdog_stops_what_the_limit_missed(tmp_path, monkeypatch):
     """Where RLIMIT_AS cannot hold (a root that may lift it, a system without it), the grading process watches the
     child's resident memory. Here the child's memory reads as huge once actor_loss has started."""
-    marker = tmp_path / "started"
-    body = f"    open({str(marker)!r}, 'w').close()\n    import time\n    time.sleep(30)"
+    import glob
+    import tempfile
+
+    body = "    open('started', 'w').close()  # in its working folder\n    import time\n    time.sleep(30)"
     folder = _submission(tmp_path, "watched", actor_loss_body=body)
-    monkeypatch.setattr(runner.platform_limits, "rss_mb", lambda pid: 10.0**7 if marker.exists() else 100.0)
+    started = f"{tempfile.gettempdir()}/autograder-run-*/work/started"
+    monkeypatch.setattr(runner.platform_limits, "rss_mb", lambda pid: 10.0**7 if glob.glob(started) else 100.0)
     report = grade_many({"s": folder}, ["ex06"], limits=Limits(memory_mb=300))["s"]
     r = report.result(ACTOR_LOSS)
     assert not r.passed and "memory limit" in r.message, r.message
