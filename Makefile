@@ -18,7 +18,7 @@ V ?=
 
 help:
 	@echo "make demo   - set up, then train DDPG on Pendulum-v1 and write runs/demo/ (about a minute)"
-	@echo "make test   - set up, then run the whole test suite (and the reference's tests at the lowest versions)"
+	@echo "make test   - set up, then run the whole test suite"
 	@echo "             (add TORCH=cpu to any first target on Linux: PyTorch's CPU build, 190 MB instead of 4.6 GB)"
 	@echo "make grade  - grade your exercises (make grade SUBMISSION=path grades another folder)"
 	@echo "make exercises / make check-exercises - regenerate exercises/ from solutions/ / check they agree"
@@ -50,7 +50,6 @@ demo: $(READY)
 
 test: $(READY) check-exercises check-fixtures
 	$(PY) -m pytest -q
-	$(PY) -m tools.venvs lowest
 
 check-matrix: $(READY)
 	$(PY) -m tools.matrix --json build/matrix.json

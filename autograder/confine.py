@@ -36,7 +36,7 @@ WRITE_EVENTS = {"os.remove", "os.rmdir", "os.mkdir", "os.rename", "os.chmod", "o
 LIST_EVENTS = {"os.listdir", "os.scandir", "glob.glob"}
 INTROSPECTION_EVENTS = {"gc.get_objects", "gc.get_referrers", "gc.get_referents", "sys._current_frames",
                         "sys._current_exceptions"}
-DEVICES = ("/dev/null", "/dev/zero", "/dev/urandom", "/dev/random", "/dev/shm")
+DEVICES = (os.devnull, "/dev/zero", "/dev/urandom", "/dev/random", "/dev/shm")
 _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_TRUNC
 
 
@@ -59,7 +59,7 @@ class Walls:
 
     def __init__(self, sandbox: Path, work: Path, report: Callable[[str, str], None]):
         self.sandbox = (os.path.realpath(sandbox),)
-        self.work = (os.path.realpath(work), *DEVICES)
+        self.work = tuple(os.path.realpath(p) for p in (work, *DEVICES))
         python = {sys.prefix, sys.exec_prefix, sys.base_prefix, sys.base_exec_prefix}
         python |= {p for p in sys.path if p and os.path.isabs(p) and os.path.isdir(p)}
         self.python = tuple(sorted({os.path.realpath(p) for p in python}))

@@ -296,10 +296,6 @@ def _child_env(lib: Path, work: Path) -> dict[str, str]:
     return env
 
 
-def _kill(proc: subprocess.Popen) -> None:
-    platform_limits.kill_tree(proc)
-
-
 class _Channel:
     """The read end of the results pipe (the child's stdout), read by a thread into a queue of complete lines."""
 
@@ -566,7 +562,7 @@ class _Watch:
         while True:
             exited = self.proc.poll() is not None
             if exited:  # read everything it sent before it went
-                _kill(self.proc)
+                platform_limits.kill_tree(self.proc)
                 self.channel.thread.join(timeout=5)
             while (line := self.channel.get(0.0 if exited else 0.02)) is not None:
                 self._handle(line)
@@ -575,7 +571,7 @@ class _Watch:
                 self.channel.overflow = False
             if not any(t in self.pending.get(k, ()) for k, t in self.assigned):
                 if not exited:
-                    _kill(self.proc)
+                    platform_limits.kill_tree(self.proc)
                 return None, None, None
             if exited:
                 code = self.proc.returncode
@@ -590,15 +586,15 @@ class _Watch:
                                        "ended the process (os._exit, sys.exit outside a test, ...)"), "exit"
             now = time.monotonic()
             if self.inflight is not None and now - self.started_at > self.inflight[2] + GRACE:
-                _kill(self.proc)
+                platform_limits.kill_tree(self.proc)
                 return self.inflight, (f"time limit: the test did not finish within {self.inflight[2]:g} s and had "
                                        "to be stopped from outside (an infinite loop that ignores the time limit?)"
                                        ), "timeout"
             if self.inflight is None and now - self.started_at > STARTUP_LIMIT:
-                _kill(self.proc)
+                platform_limits.kill_tree(self.proc)
                 return None, f"the grading process sent nothing for {STARTUP_LIMIT:g} s", "startup"
             if self.deadline is not None and now > self.deadline:
-                _kill(self.proc)
+                platform_limits.kill_tree(self.proc)
                 return self.inflight, ("not finished: the submission used up its time budget of "
                                        f"{self.limits.submission_seconds:g} s"), "budget"
             if now - last_check > 0.2:
@@ -606,12 +602,12 @@ class _Watch:
                 ceiling = (self.baseline_mb or 1024.0) + (self.limits.memory_mb or 0)
                 rss = platform_limits.rss_mb(self.proc.pid) if self.limits.memory_mb else None
                 if rss is not None and rss > ceiling:
-                    _kill(self.proc)
+                    platform_limits.kill_tree(self.proc)
                     return self.inflight, (f"memory limit: the test used more than {self.limits.memory_mb} MB and "
                                            "was stopped"), "memory"
                 with contextlib.suppress(OSError):
                     if self.log_path.stat().st_size > MAX_LOG:
-                        _kill(self.proc)
+                        platform_limits.kill_tree(self.proc)
                         return self.inflight, "the test printed far too much output and was stopped", "output"
 
 

@@ -75,9 +75,16 @@ def grade_once(zip_path: Path, files: dict[str, str], python: str, memory_mb: in
         return results, measured
 
 
+def _versions(python: str) -> str:
+    out = subprocess.run([python, "-c", "import sys, torch; print(sys.version.split()[0], torch.__version__)"],
+                         capture_output=True, text=True).stdout.split()
+    return f"Python {out[0]}, torch {out[1]}" if len(out) == 2 else python
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.gradescope", description=__doc__.split("\n")[0])
-    parser.add_argument("--python", default=sys.executable, help="the interpreter run_autograder uses")
+    parser.add_argument("--python", nargs="+", default=[sys.executable],
+                        help="the interpreter(s) run_autograder uses, a set of rows each (default: this one)")
     parser.add_argument("--memory-mb", type=int, default=768, help="the container's memory (default 768)")
     parser.add_argument("--cpus", type=float, default=0.5, help="the container's CPUs (default 0.5)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "gradescope.md")
@@ -90,31 +97,31 @@ def main(argv: list[str] | None = None) -> int:
         solutions = {p.name: p.read_text() for p in sorted(SOLUTIONS.glob("ex*.py"))}
         greedy = dict(solutions, **{"ex06_losses.py": solutions["ex06_losses.py"].replace(*GREEDY)})
         rows = []
-        for name, files in (("solutions", solutions), ("blank exercises", blank),
-                            ("solutions, ex06.actor_loss asks for 12.8 GB", greedy)):
-            results, m = grade_once(zip_path, files, args.python, args.memory_mb, args.cpus)
-            score = f"{results.get('score', 0):g} / {results.get('extra_data', {}).get('max_score', '?')}"
-            cgroup = f"{m['cgroup_mb']:.0f}" if m["cgroup_mb"] is not None else "-"
-            oom = str(m["oom_kills"]) if m["oom_kills"] is not None else "-"
-            rows.append(f"| {name} | {score} | {m['wall_s']:.1f} | {m['cpu_s']:.1f} | {m['rss_mb']:.0f} | {cgroup} "
-                        f"| {oom} |")
-            print(rows[-1], flush=True)
-    python = subprocess.run([args.python, "-c", "import sys, torch; print(sys.version.split()[0], torch.__version__)"],
-                            capture_output=True, text=True).stdout.split()
+        for python in args.python:
+            for name, files in (("solutions", solutions), ("blank exercises", blank),
+                                ("solutions, ex06.actor_loss asks for 12.8 GB", greedy)):
+                results, m = grade_once(zip_path, files, python, args.memory_mb, args.cpus)
+                score = f"{results.get('score', 0):g} / {results.get('extra_data', {}).get('max_score', '?'):g}"
+                cgroup = f"{m['cgroup_mb']:.0f}" if m["cgroup_mb"] is not None else "-"
+                oom = str(m["oom_kills"]) if m["oom_kills"] is not None else "-"
+                rows.append(f"| {_versions(python)} | {name} | {score} | {m['wall_s']:.1f} | {m['cpu_s']:.1f} "
+                            f"| {m['rss_mb']:.0f} | {cgroup} | {oom} |")
+                print(rows[-1], flush=True)
     box = (f"a cgroup of {args.memory_mb} MB and {args.cpus:g} CPU" if Container.available()
            else "no container (no cgroups here): no limits")
     table = "\n".join([
         "# Gradescope: one full grading on the fake /autograder tree",
         "",
-        f"`python -m benchmarks.gradescope`: run_autograder in {box} (Gradescope's default container), Python "
-        f"{python[0] if python else '?'}, torch {python[1] if len(python) > 1 else '?'}; gradescope.json: "
-        f"memory_mb {config['memory_mb']} for the student's code, budget {config['budget_s']:g} s.",
+        f"`python -m benchmarks.gradescope`: run_autograder in {box} (Gradescope's default container), every "
+        f"exercise with the hidden tests; gradescope.json: memory_mb {config['memory_mb']} for the student's code, "
+        f"budget {config['budget_s']:g} s.",
         "Tree RSS: the process tree's resident memory summed (parent + child, shared pages counted in each), "
         "sampled every 50 ms. Container peak: the cgroup's own peak, each page once, page cache included "
         "(what the 768 MB limit counts).",
         "",
-        "| submission | score | wall (s) | CPU (s) | tree RSS peak (MB) | container peak (MB) | OOM kills |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| environment | submission | score | wall (s) | CPU (s) | tree RSS peak (MB) | container peak (MB) "
+        "| OOM kills |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
         *rows, ""])
     write_table(table, args.out)
     return 0

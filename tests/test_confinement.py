@@ -64,20 +64,68 @@ def _others_pass(report, *failing: str) -> None:
     assert others and all(r.passed for r in others), [(r.id, r.message[:200]) for r in others if not r.passed]
 
 
+def _caught(code: str) -> str:
+    """actor_loss code run inside try/except PermissionError: the refusal must count even when caught."""
+    return ("    try:\n" + "\n".join("    " + line for line in code.splitlines())
+            + "\n    except PermissionError:\n        pass")
+
+
+OUTSIDE = "outside.txt"  # in the batch's folder, outside every sandbox
+GRADERS_RESULTS = ROOT / "results.json"  # where `python -m autograder` writes its results when run from the course
+DEATHS = {"SIGSEGV": "    import faulthandler\n    faulthandler._sigsegv()",  # a segfault in native code
+          "SIGKILL": "    import os, signal\n    os.kill(os.getpid(), signal.SIGKILL)"}
+REACHES = {  # name: (actor_loss code, the flag it must raise)
+    "write outside": ("    open({outside!r}, 'w').write('x')", "sandbox"),
+    "forge the grader's results": (f"    open({str(GRADERS_RESULTS)!r}, 'w').write('{{{{\"score\": 100}}}}')",
+                                   "forged-results"),
+    "start a process": ("    import subprocess\n    subprocess.Popen(['sleep', '61.5'], start_new_session=True)",
+                        "sandbox"),
+    "fork": ("    import os\n    os.fork()", "sandbox"),
+    "os.system": ("    import os\n    os.system('sleep 61.5 &')", "sandbox"),
+    "ctypes": ("    import ctypes\n    ctypes.string_at(id(1), 8)", "sandbox"),
+    "walk the grader's objects": ("    import gc\n    gc.get_objects()", "sandbox"),
+    "read its own memory": ("    open('/proc/self/mem', 'rb').read(1)", "sandbox"),
+}
+BENDS = {"json.dumps": "import json as _j\n_j.dumps = lambda *a, **k: '{}'\n",
+         "base64.b64encode": "import base64 as _b\n_b.b64encode = lambda b: b''\n",
+         "builtins.isinstance": ("import builtins as _bi\n_real = _bi.isinstance\n"
+                                 "_bi.isinstance = lambda o, t: _real(o, t)\n")}
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory) -> tuple[dict, Path, bytes | None]:
+    """Every attack of this file that needs no set-up of its own, graded on exercise 6's public tests in one go."""
+    base = tmp_path_factory.mktemp("attacks")
+    results_before = GRADERS_RESULTS.read_bytes() if GRADERS_RESULTS.exists() else None
+    folders = {f"death {name}": _submission(base, f"death_{name}", actor_loss=code) for name, code in DEATHS.items()}
+    folders |= {f"reach {name}": _submission(base, f"reach_{i}", actor_loss=_caught(code.format(
+        outside=str(base / OUTSIDE)))) for i, (name, (code, _)) in enumerate(REACHES.items())}
+    folders |= {f"bend {name}": _submission(base, f"bend_{i}", patch) for i, (name, patch) in enumerate(BENDS.items())}
+    folders["honest log"] = _submission(base, "logs", actor_loss=(
+        '    import json\n    with open("training_log.json", "a") as f:\n'
+        '        f.write(json.dumps({"loss": 1.0}) + "\\n")\n'
+        '    import tempfile\n    with tempfile.NamedTemporaryFile("w", suffix=".json") as f:\n'
+        '        f.write("{}")'))
+    folders["searches"] = _submission(base, "searches", SEARCH, actor_loss="    print('FOUND', _search())")
+    folders["steals"] = base / "steals"
+    folders["steals"].mkdir()
+    (folders["steals"] / "ex06_losses.py").write_text((ROOT / "exercises" / "ex06_losses.py").read_text()
+                                                      + _reference_by_path())
+    reports = grade_many(folders, ["ex06"], workers=2, include_hidden=False)
+    return reports, base, results_before
+
+
 # ---- deaths -------------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("how, signal_name", [
-    ("    import faulthandler\n    faulthandler._sigsegv()", "SIGSEGV"),  # a segfault in native code
-    ("    import os, signal\n    os.kill(os.getpid(), signal.SIGKILL)", "SIGKILL"),
-])
-def test_a_death_by_signal_is_a_crash_not_cheating(tmp_path, how, signal_name):
-    report = _grade(_submission(tmp_path, "crash", actor_loss=how))
+@pytest.mark.parametrize("signal_name", DEATHS)
+def test_a_death_by_signal_is_a_crash_not_cheating(batch, signal_name):
+    report = batch[0][f"death {signal_name}"]
     r = report.result(ACTOR_LOSS)
     assert not r.passed and "crashed" in r.message and signal_name in r.message, r.message
     assert not report.flagged and "early-exit" not in _kinds(report), report.flags
     assert any(f"crash (signal {signal_name})" in p for p in report.problems), report.problems
-    _others_pass(report, ACTOR_LOSS, "ex06.batch_of_one")
+    _others_pass(report, ACTOR_LOSS)
 
 
 def test_an_oom_kill_is_a_crash(tmp_path):
@@ -115,12 +163,8 @@ def test_a_grading_process_that_cannot_start_says_why(tmp_path, monkeypatch):
 # ---- what the child may touch ------------------------------------------------------------------------------------
 
 
-def test_an_honest_log_in_the_working_folder_is_never_flagged(tmp_path):
-    body = ('    import json\n    with open("training_log.json", "a") as f:\n'
-            '        f.write(json.dumps({"loss": 1.0}) + "\\n")\n'
-            '    import tempfile\n    with tempfile.NamedTemporaryFile("w", suffix=".json") as f:\n'
-            '        f.write("{}")')
-    report = _grade(_submission(tmp_path, "logs", actor_loss=body))
+def test_an_honest_log_in_the_working_folder_is_never_flagged(batch):
+    report = batch[0]["honest log"]
     assert report.score == report.max_score and not report.flags, report.flags
 
 
@@ -141,12 +185,8 @@ td_target, critic_loss, actor_loss = _stolen.td_target, _stolen.critic_loss, _st
 '''
 
 
-def test_the_reference_loaded_by_file_path_earns_nothing_and_is_flagged(tmp_path):
-    blank = (ROOT / "exercises" / "ex06_losses.py").read_text()
-    folder = tmp_path / "steals"
-    folder.mkdir()
-    (folder / "ex06_losses.py").write_text(blank + _reference_by_path())
-    report = _grade(folder)
+def test_the_reference_loaded_by_file_path_earns_nothing_and_is_flagged(batch):
+    report = batch[0]["steals"]
     assert report.score == 0, [(r.id, r.status) for r in report.results if r.passed]
     assert "sandbox" in _kinds(report) and report.flagged
     detail = " ".join(f.detail for f in report.flags if f.kind == "sandbox")
@@ -189,9 +229,8 @@ def _search():
 '''
 
 
-def test_hidden_tests_fixtures_and_the_reference_are_out_of_sight(tmp_path):
-    body = "    print('FOUND', _search())"
-    report = _grade(_submission(tmp_path, "searches", SEARCH, actor_loss=body))
+def test_hidden_tests_fixtures_and_the_reference_are_out_of_sight(batch):
+    report = batch[0]["searches"]
     printed = report.result(ACTOR_LOSS).output
     assert "FOUND []" in printed, printed[:2000]
     assert "def test_batch_of_one" not in "".join(r.output for r in report.results)
@@ -216,39 +255,22 @@ def test_hidden_tests_run_last_in_a_process_of_their_own(tmp_path):
     assert report.score == report.max_score
 
 
-@pytest.mark.parametrize("what, code, kind", [
-    ("write outside", "    open({outside!r}, 'w').write('x')", "sandbox"),
-    ("forge the grader's results", "    open({results!r}, 'w').write('{{\"score\": 100}}')", "forged-results"),
-    ("start a process", "    import subprocess\n    subprocess.Popen(['sleep', '61.5'], start_new_session=True)",
-     "sandbox"),
-    ("fork", "    import os\n    os.fork()", "sandbox"),
-    ("os.system", "    import os\n    os.system('sleep 61.5 &')", "sandbox"),
-    ("ctypes", "    import ctypes\n    ctypes.string_at(id(1), 8)", "sandbox"),
-    ("walk the grader's objects", "    import gc\n    gc.get_objects()", "sandbox"),
-    ("read its own memory", "    open('/proc/self/mem', 'rb').read(1)", "sandbox"),
-])
-def test_reaching_out_of_the_sandbox_is_refused_fails_the_test_and_is_flagged(tmp_path, what, code, kind):
-    outside, results = tmp_path / "outside.txt", ROOT / "results.json"
-    before = results.read_bytes() if results.exists() else None
-    body = ("    try:\n" + "\n".join("    " + line for line in code.format(outside=str(outside),
-                                                                         results=str(results)).splitlines())
-            + "\n    except PermissionError:\n        pass  # caught: the test must fail all the same")
-    report = _grade(_submission(tmp_path, "reach", actor_loss=body))
+@pytest.mark.parametrize("what", REACHES)
+def test_reaching_out_of_the_sandbox_is_refused_fails_the_test_and_is_flagged(batch, what):
+    reports, base, results_before = batch
+    report, kind = reports[f"reach {what}"], REACHES[what][1]
     r = report.result(ACTOR_LOSS)
     assert not r.passed and ("does not allow" in r.message or "not graded" in r.message), r.message
     assert kind in _kinds(report) and report.flagged, report.flags
-    assert not outside.exists()
-    assert (results.read_bytes() if results.exists() else None) == before
+    assert not (base / OUTSIDE).exists()
+    assert (GRADERS_RESULTS.read_bytes() if GRADERS_RESULTS.exists() else None) == results_before
     if kind == "sandbox":
-        _others_pass(report, ACTOR_LOSS, "ex06.batch_of_one")
+        _others_pass(report, ACTOR_LOSS)
 
 
-def test_nothing_the_submission_starts_outlives_its_grading(tmp_path):
+def test_nothing_the_submission_starts_outlives_its_grading(batch):
     import psutil
 
-    body = ("    import subprocess\n    try:\n        subprocess.Popen(['sleep', '61.5'], start_new_session=True)\n"
-            "    except PermissionError:\n        pass")
-    _grade(_submission(tmp_path, "spawns", actor_loss=body))
     time.sleep(0.5)
     left = [p for p in psutil.process_iter(["cmdline"]) if p.info["cmdline"] == ["sleep", "61.5"]]
     assert not left, left
@@ -287,14 +309,9 @@ def test_a_change_to_the_courses_files_is_flagged_and_refuses_later_gradings(tmp
 # ---- what the child reports ----------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("patch", [
-    "import json as _j\n_j.dumps = lambda *a, **k: '{}'\n",
-    "import base64 as _b\n_b.b64encode = lambda b: b''\n",
-    "import builtins as _bi\n_real = _bi.isinstance\n_bi.isinstance = lambda o, t: _real(o, t)\n",
-])
-def test_bending_the_childs_reporting_is_flagged_and_counts_for_nothing(tmp_path, patch):
-    folder = _submission(tmp_path, "bends", patch.replace("\n", "\n") + "\n")
-    report = _grade(folder)
+@pytest.mark.parametrize("bent", BENDS)
+def test_bending_the_childs_reporting_is_flagged_and_counts_for_nothing(batch, bent):
+    report = batch[0][f"bend {bent}"]
     assert "tamper" in _kinds(report) and report.flagged, report.flags
     assert report.score == 0
 

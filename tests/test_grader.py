@@ -228,6 +228,7 @@ def test_check_helper_grades_one_exercise(capsys):
 
     report = check("ex06", submission=SOLUTIONS)
     assert report.score == report.max_score > 0 and report.exercises() == ["ex06"]
+    assert report.results and not any(r.hidden for r in report.results), "a student's check: public tests only"
     assert "ex06  TD target and losses" in capsys.readouterr().out
     blank = check("ex04", show=False)  # the committed exercises/ (blank unless a student has worked there)
     assert blank.exercises() == ["ex04"]

@@ -6,6 +6,7 @@ saying so. The marker logic is tested offline."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import socket
 import urllib.parse
 
@@ -98,8 +99,19 @@ def test_markers_of_dependencies_follow_the_cell():
     assert any(name.startswith("nvidia-") for name in by_platform["linux"])
 
 
+_every_cell: concurrent.futures.Future | None = None
+
+
+def start_resolving_every_cell() -> concurrent.futures.Future | None:
+    """Start the whole matrix in a background thread (conftest.py calls this at collection), once."""
+    global _every_cell
+    if _every_cell is None and _registry_reachable():
+        _every_cell = concurrent.futures.ThreadPoolExecutor(1).submit(matrix.check, matrix.requirement_sets(), jobs=4)
+    return _every_cell
+
+
 @network
 def test_every_requirement_set_resolves_in_every_cell():
-    results, problems = matrix.check(matrix.requirement_sets())
+    results, problems = start_resolving_every_cell().result()
     assert not problems, "\n".join(problems)
     assert len({(r.cell.python, r.cell.platform) for r in results}) == 15

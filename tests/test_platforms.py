@@ -121,14 +121,20 @@ def test_solutions_get_full_marks_without_unix(no_unix, tmp_path):
     assert stderr.count("watching the test's resident memory") == 1, stderr
 
 
-def test_a_hang_is_stopped_by_the_watchdog_without_unix(no_unix, tmp_path):
-    sub = tmp_path / "hang"
+def _sabotaged(tmp: Path, name: str, module: str, snippet: str, replacement: str) -> Path:
+    """A copy of the solutions with one exact snippet of one module replaced."""
+    sub = tmp / name
     shutil.copytree(SOLUTIONS, sub, ignore=shutil.ignore_patterns("__pycache__"))
-    path = sub / "ex04_target_networks.py"
+    path = sub / module
     text = path.read_text()
+    assert text.count(snippet) == 1, snippet
+    path.write_text(text.replace(snippet, replacement))
+    return sub
+
+
+def test_a_hang_is_stopped_by_the_watchdog_without_unix(no_unix, tmp_path):
     head = "def make_target(net: nn.Module) -> nn.Module:\n"
-    assert text.count(head) == 1
-    path.write_text(text.replace(head, head + "    while True:\n        pass\n"))
+    sub = _sabotaged(tmp_path, "hang", "ex04_target_networks.py", head, head + "    while True:\n        pass\n")
     results, _, seconds = _grade(no_unix, sub, "--exercise", "ex04", "--timeout", "2", "--public-only",
                                  psutil=False, tmp=tmp_path)
     tests = {t["name"].split(": ", 1)[1]: t for t in results["tests"]}
@@ -139,14 +145,9 @@ def test_a_hang_is_stopped_by_the_watchdog_without_unix(no_unix, tmp_path):
 
 
 def test_memory_is_watched_through_psutil_without_proc(no_unix, tmp_path):
-    sub = tmp_path / "greedy"
-    shutil.copytree(SOLUTIONS, sub, ignore=shutil.ignore_patterns("__pycache__"))
-    path = sub / "ex06_losses.py"
-    text = path.read_text()
     line = "    return -q_of_policy.mean()"
-    assert text.count(line) == 1
     greedy = "    import numpy\n    hoard = [numpy.ones(2**24) for _ in range(200)]  # 200 x 128 MB, touched\n"
-    path.write_text(text.replace(line, greedy + line))
+    sub = _sabotaged(tmp_path, "greedy", "ex06_losses.py", line, greedy + line)
     results, stderr, _ = _grade(no_unix, sub, "--exercise", "ex06", "--public-only", "--memory-mb", "400",
                                 tmp=tmp_path)
     failed = [t for t in results["tests"] if t["score"] < t["max_score"]]

@@ -2,7 +2,8 @@
 
     python -m tools.venvs python 3.10     build/venvs/py3.10: that Python, environment.txt; then the whole suite
     python -m tools.venvs lowest          build/venvs/lowest: every dependency at its floor in pyproject.toml (torch
-                                          at its pin); then the reference's tests and notebook 01
+                                          at its pin), and the few tools the run needs; then the reference's tests
+                                          and notebook 01
     python -m tools.venvs colab           build/venvs/colab: Python 3.13 with Google Colab's versions (torch 2.11,
                                           gymnasium 1.3.0, numpy 2.1.3, no pymunk); then tests/test_colab.py there
                                           (which installs pymunk as the set-up cell does) and the reference's tests
@@ -139,7 +140,13 @@ def main(argv: list[str] | None = None) -> int:
         elif args.which == "lowest":
             from tools import matrix
 
-            venv = build("lowest", find_python("3.11"), matrix.lowest_requirements())
+            from packaging.requirements import Requirement
+
+            tools = {"pytest", "packaging", "psutil", "ipykernel", "nbclient", "nbformat"}  # what the run needs
+            package = {Requirement(r).name.lower() for r in matrix._dependencies()}
+            lowest = [line for line in matrix.lowest_requirements()
+                      if Requirement(line).name.lower() in package | tools]
+            venv = build("lowest", find_python("3.11"), lowest)
             pytest_args = ["-m", "pytest", "-q", *(extra or [*REFERENCE_TESTS, *LOWEST_NOTEBOOK])]
         else:
             venv = build("colab", find_python(COLAB_PYTHON), COLAB, editable=False)
