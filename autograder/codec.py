@@ -54,7 +54,7 @@ class Seen:
 
 
 def _array(a: np.ndarray) -> dict:
-    a = np.ascontiguousarray(a)
+    a = np.ascontiguousarray(a).reshape(a.shape)  # ascontiguousarray makes a 0-d array (1,): keep the shape
     if a.dtype.name not in ALLOWED_DTYPES:
         if np.issubdtype(a.dtype, np.floating):
             a = a.astype(np.float64)

@@ -11,7 +11,7 @@ results are judged against. They are computed before any student code runs, in t
 
 AUTOGRADER_REFERENCE=live|fixtures|auto overrides the default (auto).
 
-    python -m autograder.references write [--out DIR]   write the fixtures of every public test
+    python -m autograder.references write [--dir DIR] [--exercise ex02 ...]   write the public tests' fixtures
     python -m autograder.references check               exit 1, naming them, if a fixture differs from a fresh one
 """
 
@@ -151,12 +151,13 @@ def public_tests() -> list[GradedTest]:
     return [t for t in load_tests().values() if not t.hidden]
 
 
-def write(directory: Path = FIXTURES, hidden: bool = False) -> list[Path]:
+def write(directory: Path = FIXTURES, hidden: bool = False, exercises: list[str] | None = None) -> list[Path]:
     """Write one fixture file per exercise, for every public test that has a reference, and with hidden=True for
-    the hidden ones too (the Gradescope autograder's: computed there, they would cost its 768 MB container 90 MB)."""
+    the hidden ones too (the Gradescope autograder's: computed there, they would cost its 768 MB container 90 MB).
+    exercises: only those exercises' files (the others are left as they are)."""
     directory.mkdir(parents=True, exist_ok=True)
     written = []
-    for exercise in EXERCISES:
+    for exercise in exercises or EXERCISES:
         entries = {}
         for test in (load_tests().values() if hidden else public_tests()):
             if test.exercise == exercise and test.reference is not None:
@@ -172,7 +173,7 @@ def write(directory: Path = FIXTURES, hidden: bool = False) -> list[Path]:
                 "tests": entries}
         path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         written.append(path)
-    for stale in sorted(set(directory.glob("*.json")) - set(written)):
+    for stale in sorted(set(directory.glob("*.json")) - set(written)) if not exercises else []:
         stale.unlink()
     return written
 
@@ -224,9 +225,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m autograder.references", description=__doc__.split("\n")[0])
     parser.add_argument("action", choices=("write", "check"))
     parser.add_argument("--dir", type=Path, default=FIXTURES, help=f"fixture folder (default {FIXTURES})")
+    parser.add_argument("--exercise", nargs="+", metavar="EXNN", help="write only these exercises' fixtures")
     args = parser.parse_args(argv)
     if args.action == "write":
-        paths = write(args.dir)
+        paths = write(args.dir, exercises=args.exercise)
         count = sum(len(json.loads(p.read_text())["tests"]) for p in paths)
         print(f"wrote {count} fixtures in {len(paths)} files to {args.dir}")
         return 0

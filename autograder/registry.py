@@ -1,6 +1,7 @@
 """The graded tests: each is a small class of (up to) three functions, registered with an exercise and its points.
 
-    @graded("ex06", points=2, name="td_target = r + gamma * next_q", hint="y = reward + gamma * ...")
+    @graded("ex06", points=2, name="the TD target matches the reference", hint="what y means (a concept)",
+            code_hint="which call or tensor to look at (never a line of the answer)")
     class test_td_target_matches_reference:
         def reference():              # grading process, before any student code runs (or its saved fixture)
             return given, expected    # `given` goes to the student's process; `expected` never does
@@ -13,6 +14,11 @@ A test passes only when its judge, in the grading process, accepts what run sent
 does in its own process can make a test pass without producing the right values. `run` may fail a test early
 (AssertionError); a NotImplementedError underneath marks it "not attempted yet". `reference` is optional (a test
 that needs no reference values); `judge` is not.
+
+Feedback comes in tiers: a failing test shows its message (what was observed against what was expected) and `hint`,
+the idea behind the step; `code_hint`, a pointer at the code, appears only when the student asks for it
+(check("ex02", hints=2), or a second check of a test that failed before). Neither may hold a line of the solution
+(tests/test_exercises_sync.py and the release check look).
 
 Hidden tests live in autograder/hidden/ (left out of the student bundle) and are registered with hidden=True; the
 results report them with visibility "after_published".
@@ -61,13 +67,14 @@ class GradedTest:
     exercise: str  # "ex02"
     name: str  # what the student reads
     points: float
-    hint: str
+    hint: str  # tier 1: the concept behind the step
     run: Callable  # run(m, given) -> plain data, in the student's process
     judge: Callable  # judge(got, given, expected), in the grading process
     reference: Callable | None = None  # reference() -> (given, expected), in the grading process
     timeout: float = DEFAULT_TIMEOUT
     visibility: str = "visible"
     hidden: bool = False
+    code_hint: str = ""  # tier 2, on request: where in the code to look (no solution line)
 
     @property
     def module(self) -> str:
@@ -78,7 +85,7 @@ _TESTS: dict[str, GradedTest] = {}
 
 
 def graded(exercise: str, points: float, name: str, hint: str = "", timeout: float = DEFAULT_TIMEOUT,
-           visibility: str | None = None, hidden: bool = False) -> Callable[[type], type]:
+           visibility: str | None = None, hidden: bool = False, code_hint: str = "") -> Callable[[type], type]:
     """Register a graded test (a class with run, judge and optionally reference) of `exercise` worth `points`."""
     if exercise not in EXERCISES:
         raise ValueError(f"unknown exercise {exercise!r}; valid: {', '.join(EXERCISES)}")
@@ -98,7 +105,7 @@ def graded(exercise: str, points: float, name: str, hint: str = "", timeout: flo
         if test_id in _TESTS and _TESTS[test_id].run.__qualname__ != parts["run"].__qualname__:
             raise ValueError(f"two graded tests are called {test_id}")
         _TESTS[test_id] = GradedTest(test_id, exercise, name, float(points), hint, parts["run"], parts["judge"],
-                                     parts.get("reference"), float(timeout), visibility, hidden)
+                                     parts.get("reference"), float(timeout), visibility, hidden, code_hint)
         return cls
 
     return register

@@ -70,8 +70,8 @@ def grade_once(zip_path: Path, files: dict[str, str], python: str, memory_mb: in
         measured["wall_s"] = time.perf_counter() - started
         results_path = root / "results" / "results.json"
         results = json.loads(results_path.read_text()) if results_path.is_file() else {}
-        if proc.returncode != 0 or not results:
-            print(proc.stdout[-2000:], proc.stderr[-2000:], file=sys.stderr)
+        if proc.returncode != 0 or not results or results.get("extra_data", {}).get("error"):
+            print(results.get("output", ""), proc.stdout[-2000:], proc.stderr[-2000:], file=sys.stderr)
         return results, measured
 
 
@@ -97,11 +97,12 @@ def main(argv: list[str] | None = None) -> int:
         solutions = {p.name: p.read_text() for p in sorted(SOLUTIONS.glob("ex*.py"))}
         greedy = dict(solutions, **{"ex06_losses.py": solutions["ex06_losses.py"].replace(*GREEDY)})
         rows = []
-        for python in args.python:
+        for python in map(os.path.abspath, args.python):  # run_autograder runs from another folder
             for name, files in (("solutions", solutions), ("blank exercises", blank),
                                 ("solutions, ex06.actor_loss asks for 12.8 GB", greedy)):
                 results, m = grade_once(zip_path, files, python, args.memory_mb, args.cpus)
-                score = f"{results.get('score', 0):g} / {results.get('extra_data', {}).get('max_score', '?'):g}"
+                max_score = results.get("extra_data", {}).get("max_score")
+                score = f"{results.get('score', 0):g} / " + (f"{max_score:g}" if max_score else "?")
                 cgroup = f"{m['cgroup_mb']:.0f}" if m["cgroup_mb"] is not None else "-"
                 oom = str(m["oom_kills"]) if m["oom_kills"] is not None else "-"
                 rows.append(f"| {_versions(python)} | {name} | {score} | {m['wall_s']:.1f} | {m['cpu_s']:.1f} "

@@ -168,3 +168,48 @@ def test_every_solution_module_has_blocks_and_numbers():
 
 def test_committed_exercises_are_in_sync(capsys):
     assert tool.main(["--check"]) == 0, capsys.readouterr().out
+
+
+# ---- no answer outside solutions/ ----------------------------------------------------------------------------------
+
+def _leaks():
+    from tools import release
+
+    return release.solution_lines(), release.leaked_lines
+
+
+def test_the_leak_finder_finds_a_pasted_line():
+    secrets, leaked = _leaks()
+    line = next(iter(secrets))
+    assert leaked(f"some prose, then {line} pasted", secrets)
+    assert not leaked("prose that gives nothing away", secrets)
+
+
+def test_no_hint_holds_a_solution_line():
+    """A hint of either tier (public or hidden) never holds a line of a solution block, nor its right-hand side."""
+    from autograder.registry import load_tests
+
+    secrets, leaked = _leaks()
+    bad = {t.id: leaked(f"{t.name}\n{t.hint}\n{t.code_hint}", secrets) for t in load_tests().values()}
+    assert not {k: v for k, v in bad.items() if v}
+
+
+def test_exercise_files_hold_no_solution_line():
+    """The exercise files' comments and docstrings (hints, pitfalls, pseudocode) give no solution line away."""
+    secrets, leaked = _leaks()
+    bad = {p.name: leaked(p.read_text(), secrets) for p in sorted((ROOT / "exercises").glob("*.py"))}
+    assert not {k: v for k, v in bad.items() if v}
+
+
+def test_build_it_sections_hold_no_solution_line():
+    """A notebook's "Build it" section gives the math, the shapes and pseudocode in math notation, never the line."""
+    secrets, leaked = _leaks()
+    bad = {}
+    for path in sorted((ROOT / "notebooks" / "src").glob("*.md")):
+        text = path.read_text()
+        if "\n## Build it" not in text:
+            continue
+        section = text.split("\n## Build it", 1)[1].split("\n## ", 1)[0]
+        if leaked(section, secrets):
+            bad[path.name] = leaked(section, secrets)
+    assert not bad

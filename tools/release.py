@@ -27,6 +27,7 @@ reference_results/ but metrics.csv and run.json (no checkpoints: they would hold
 from __future__ import annotations
 
 import argparse
+import ast
 import contextlib
 import hashlib
 import importlib.metadata
@@ -439,6 +440,68 @@ def solution_blocks(solutions: Path = ROOT / "solutions") -> list[tuple[str, str
             elif inside:
                 lines.append(line)
     return blocks
+
+
+MIN_SECRET = 12  # characters without spaces: a shorter line (`i += 1`, `else:`, `return y`) gives nothing away
+
+
+def _squeeze(text: str) -> str:
+    return re.sub(r"\s+", "", text)
+
+
+# The course's vocabulary rather than an answer: lines any notebook may show.
+IDIOMS = {"withtorch.no_grad():", "ifterminatedortruncated:", "obs,_=env.reset()", "forstepinrange(steps):"}
+
+
+def _code_only(path: Path) -> str:
+    """A Python file's code without comments and docstrings, spaces removed: what it gives a student as code."""
+    tree = ast.parse(path.read_text())
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) and isinstance(
+                getattr(body[0], "value", None), ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return _squeeze(ast.unparse(tree))
+
+
+def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT / "exercises") -> dict[str, str]:
+    """{line without spaces: "exNN_file.py:line"} for every line of every solution block that gives something away.
+
+    A line counts when it has at least MIN_SECRET characters once its spaces are removed, and also its right-hand side
+    (after `=`, `return`, `yield`), so that a hint holding only `torch.min(...)` of `return torch.min(...)` is found.
+    Lines that the exercise files show anyway as code (given code around the blocks; their comments and docstrings
+    do not count) and the IDIOMS are left out.
+    """
+    secrets: dict[str, str] = {}
+    given = "|".join(_code_only(p) for p in sorted(exercises.glob("*.py")))
+    for path in sorted(solutions.glob("*.py")):
+        inside = False
+        tool = _make_exercises_tool()
+        for lineno, line in enumerate(path.read_text().splitlines(), 1):
+            if tool.BEGIN.match(line):
+                inside = True
+            elif tool.END.match(line):
+                inside = False
+            elif inside:
+                code = line.split("  #", 1)[0].strip()
+                if code.startswith("#"):
+                    continue
+                candidates = [code]
+                rhs = re.match(r"^(?:return|yield|[\w.\[\], ]+?\s*(?:[-+*/]?=))\s*(.+)$", code)
+                if rhs and "==" not in code.split(rhs.group(1))[0][-2:]:
+                    candidates.append(rhs.group(1))
+                for candidate in candidates:
+                    flat = _squeeze(candidate)
+                    if len(flat) >= MIN_SECRET and flat not in given and flat not in IDIOMS:
+                        secrets.setdefault(flat, f"{path.name}:{lineno}")
+    return secrets
+
+
+def leaked_lines(text: str, secrets: dict[str, str] | None = None) -> list[str]:
+    """Where (file:line) each solution line found in `text` comes from: [] when text gives none away."""
+    secrets = solution_lines() if secrets is None else secrets
+    flat = _squeeze(text)
+    return sorted({where for line, where in secrets.items() if line in flat})
 
 
 def verify(bundle: Path) -> list[str]:
