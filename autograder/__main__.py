@@ -1,5 +1,5 @@
 """python -m autograder [--submission DIR] [--exercise ex02 ...] [--json PATH] [--quiet] [--workers N] [--timeout S]
-                       [--memory-mb MB] [--budget S] [--reference auto|live|fixtures] [--public-only]
+                       [--memory-mb MB] [--budget S] [--reference auto|live|fixtures] [--public-only] [--hints 1|2]
 
 Exit status 0 whatever the score (this is a grader); 2 when it cannot grade (no such folder, unknown exercise,
 missing fixtures).
@@ -33,6 +33,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="where reference values come from (default auto: fixtures in the student bundle, "
                              "ddpg_ref elsewhere)")
     parser.add_argument("--public-only", action="store_true", help="leave out the hidden tests")
+    parser.add_argument("--hints", type=int, choices=(1, 2), default=1,
+                        help="under a failure: 1, what was expected and the idea behind it (default); 2, also where "
+                             "to look in the code")
     args = parser.parse_args(argv)
     limits = Limits(timeout=args.timeout, memory_mb=args.memory_mb or None, submission_seconds=args.budget)
     try:
@@ -41,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     except GraderError as e:
         print(f"autograder: {e}", file=sys.stderr)
         return 2
+    report.hints, report.ask = args.hints, "python -m autograder --hints 2" if args.hints == 1 else ""
     print(report.summary() if args.quiet else report.table())
     path = report.write_json(args.json)
     print(f"results written to {path}")

@@ -287,7 +287,8 @@ def max_param_diff(a: nn.Module, b: nn.Module) -> float:
     return max(float((p.detach() - q.detach()).abs().max()) for p, q in zip(a.parameters(), b.parameters()))
 
 
-def clone(net: nn.Module) -> nn.Module:
+def clone(module: nn.Module) -> nn.Module:
+    """An independent copy of a module (the grader's, for comparisons)."""
     import copy
 
-    return copy.deepcopy(net)
+    return copy.deepcopy(module)

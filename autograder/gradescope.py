@@ -112,6 +112,7 @@ def run(base: Path | None = None) -> dict:
     _flag_written_results(report, results.parent, existing)
     if note:
         report.problems.append(note)
+    report.ask = 'check("{exercise}", hints=2) in your notebook'
     data = report.to_gradescope()
     _write(results, data)
     return data

@@ -48,26 +48,37 @@ class TestResult:
     score: float  # points earned
     status: str  # "passed", "failed" or "not_attempted"
     message: str = ""  # why it failed: expected vs got, the likely mistake
-    hint: str = ""
+    hint: str = ""  # tier 1: the concept, shown with every failure
     output: str = ""  # what the student's code printed during the test
     seconds: float = 0.0
     visibility: str = "visible"
     hidden: bool = False
     flags: list[str] = field(default_factory=list)  # what was flagged during this test
+    code_hint: str = ""  # tier 2: where in the code to look, shown only on request
+    same_as: str = ""  # the test whose message this failure shares (its module could not be imported)
 
     @property
     def passed(self) -> bool:
         return self.status == "passed"
 
-    def details(self) -> str:
-        """The text a student reads for this test: the message, the hint and the captured printing."""
+    def details(self, hints: int = 1, ask: str = "") -> str:
+        """The text a student reads for this test: the message, the hint(s) and the captured printing.
+
+        hints: 1 shows the concept; 2 also the pointer into the code. ask: how to ask for the second (said once).
+        """
         parts = []
         if self.status == "not_attempted":
             parts.append(self.message or "not attempted yet")
+        elif self.status == "failed" and self.same_as:
+            parts.append(f"(the same failure as above: {self.message.split(':', 1)[0]})")
         elif self.status == "failed":
             parts.append(self.message)
             if self.hint:
                 parts.append(f"hint: {self.hint}")
+            if self.code_hint and hints >= 2:
+                parts.append(f"in the code: {self.code_hint}")
+            elif self.code_hint and ask:
+                parts.append(f"(a pointer into the code: {ask})")
         if self.output.strip():
             parts.append("your code printed:\n" + self.output.rstrip())
         parts.extend(f"FLAGGED: {f}" for f in self.flags)
@@ -81,6 +92,14 @@ class GradeReport:
     seconds: float = 0.0
     flags: list[Flag] = field(default_factory=list)  # what the grader noticed (see FLAG_KINDS)
     problems: list[str] = field(default_factory=list)  # tests stopped from outside: time, memory, crashes
+    hints: int | dict[str, int] = 1  # 1: the concept; 2: also where to look in the code (per test id, or for all)
+    ask: str = 'check("{exercise}", hints=2)'  # how a student asks for the code hints ("" to say nothing)
+
+    def hint_level(self, result: TestResult) -> int:
+        return self.hints.get(result.id, 1) if isinstance(self.hints, dict) else self.hints
+
+    def _details(self, r: TestResult) -> str:
+        return r.details(self.hint_level(r), self.ask.format(exercise=r.exercise))
 
     @property
     def flagged(self) -> bool:
@@ -107,6 +126,18 @@ class GradeReport:
     def __repr__(self) -> str:
         return f"<GradeReport {self.submission}: {_num(self.score)}/{_num(self.max_score)} points>"
 
+    def show(self) -> None:
+        """Display the HTML table in a notebook, once: the report that check() returns is not shown again."""
+        from IPython.display import HTML, display
+
+        display(HTML(self.html()))
+        self._shown = True
+
+    def _ipython_display_(self) -> None:  # a notebook cell ending in check(...): the table, not the repr
+        if not getattr(self, "_shown", False):
+            self.show()
+        self._shown = False
+
     # ---- text -----------------------------------------------------------------------------------------------------
 
     def table(self, details: bool = True) -> str:
@@ -122,7 +153,7 @@ class GradeReport:
                 points = f"{_num(r.score)}/{_num(r.points)}"
                 lines.append(f"  {STATUS_LABEL[r.status]:<6}  {points:>7}  {r.name}")
                 if details and not r.passed:
-                    lines.extend(" " * 19 + line for line in r.details().splitlines())
+                    lines.extend(" " * 19 + line for line in self._details(r).splitlines())
             lines.append("")
         lines.append(f"Total: {_num(self.score)} / {_num(self.max_score)} points"
                      f"  ({self.count('passed')} passed, {self.count('failed')} failed, "
@@ -166,7 +197,7 @@ class GradeReport:
             out.append('<table><tr><th style="text-align:left">test</th><th>points</th><th>status</th>'
                        '<th style="text-align:left">details</th></tr>')
             for r in rows:
-                detail = "" if r.passed else html.escape(r.details())
+                detail = "" if r.passed else html.escape(self._details(r))
                 out.append(
                     f'<tr><td style="text-align:left">{html.escape(r.name)}</td>'
                     f"<td>{_num(r.score)}/{_num(r.points)}</td>"
@@ -200,7 +231,7 @@ class GradeReport:
                     "score": r.score,
                     "max_score": r.points,
                     "status": "passed" if r.passed else "failed",
-                    "output": r.details(),
+                    "output": self._details(r),
                     "visibility": r.visibility,
                 }
                 for r in self.results

@@ -243,10 +243,15 @@ def _say_what_is_not_enforced(limits: Limits) -> None:
 def _report(job: Job, tests: dict[str, GradedTest], refs: dict, outcome: _Outcome, seconds: float) -> GradeReport:
     results = []
     flags = list(outcome.flags.get(job.key, []))
+    import_failed: dict[str, str] = {}  # exercise -> the test that reports its module could not be imported
     for test_id in job.tests:
         test = tests[test_id]
         raw = outcome.results.get((job.key, test_id)) or {"status": "failed", "message": "grader error: no result"}
         status, message = raw["status"], raw.get("message", "")
+        same_as = ""
+        if raw.get("import_failed") and status == "failed":  # one failure, one message: the first test carries it
+            same_as = import_failed.setdefault(test.exercise, test_id)
+            same_as = "" if same_as == test_id else same_as
         if status == "ok" and raw.get("decode_error"):
             status, message = "failed", raw["decode_error"]
         elif status == "ok":
@@ -255,9 +260,10 @@ def _report(job: Job, tests: dict[str, GradedTest], refs: dict, outcome: _Outcom
         test_flags = [f.detail for f in flags if f.test == test_id]
         results.append(TestResult(
             id=test.id, exercise=test.exercise, name=test.name, points=test.points,
-            score=test.points if status == "passed" else 0.0, status=status, message=message, hint=test.hint,
-            output=raw.get("output", ""), seconds=raw.get("seconds", 0.0), visibility=test.visibility,
-            hidden=test.hidden, flags=test_flags,
+            score=test.points if status == "passed" else 0.0, status=status, message=message,
+            hint="" if raw.get("import_failed") else test.hint, code_hint="" if raw.get("import_failed") else
+            test.code_hint, output=raw.get("output", ""), seconds=raw.get("seconds", 0.0), visibility=test.visibility,
+            hidden=test.hidden, flags=test_flags, same_as=same_as,
         ))
     return GradeReport(str(job.submission), results, seconds, flags=flags,
                        problems=list(outcome.problems.get(job.key, [])))
@@ -517,7 +523,8 @@ class _Watch:
                 if isinstance(f, dict) and isinstance(f.get("kind"), str) and isinstance(f.get("detail"), str):
                     self._flag(f["kind"][:40], f["detail"][:600], test_id if f["kind"] == "early-exit" else None)
             raw = {"status": event.get("status"), "message": str(event.get("message", ""))[:8000],
-                   "output": str(event.get("output", ""))[:8000], "seconds": event.get("seconds", 0.0)}
+                   "output": str(event.get("output", ""))[:8000], "seconds": event.get("seconds", 0.0),
+                   "import_failed": event.get("import_failed") is True}
             if raw["status"] not in ("ok", "failed", "not_attempted"):
                 raw = {"status": "failed", "message": "grader error: a malformed result"}
             if not isinstance(raw["seconds"], int | float):

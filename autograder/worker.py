@@ -293,7 +293,8 @@ def main(spec: dict, emit) -> int:
             limit = float(timeout or test.timeout)
             emit(event="start", key=job["key"], test=test_id, limit=limit)
             if module is None:
-                result = {"status": status, "message": message, "output": output, "seconds": 0.0, "flags": flags}
+                result = {"status": status, "message": message, "output": output, "seconds": 0.0, "flags": flags,
+                          "import_failed": status == "failed"}
                 modules[test.exercise] = (module, status, message, output, [])
             else:
                 given = codec.decode(given_all.get(test_id, {}))

@@ -175,12 +175,16 @@ def test_a_process_crash_fails_only_that_test(robustness_report):
     assert all(x.passed for x in report.for_exercise("ex06") if x.id != "ex06.actor_loss")
 
 
-def test_an_import_error_fails_only_its_exercise(robustness_report):
+def test_an_import_error_fails_only_its_exercise_with_one_message(robustness_report):
     report, _ = robustness_report
-    for r in report.for_exercise("ex03"):
+    first, *others = report.for_exercise("ex03")
+    for r in (first, *others):
         assert r.status == "failed", r
         assert "could not import ex03_networks.py: RuntimeError: broken on purpose" in r.message, r.message
         assert "ex03_networks.py, line" in r.message
+        assert "hint:" not in r.details(hints=2), "a module that cannot be imported says so, with no test's hint"
+    assert first.message in report.table() and report.table().count("RuntimeError: broken on purpose") == 1
+    assert others and all(r.same_as == first.id and "the same failure as above" in r.details() for r in others)
     assert all(r.passed for r in report.for_exercise("ex02"))
 
 
@@ -219,8 +223,9 @@ def test_cli_exit_codes_and_output(tmp_path):
     out = tmp_path / "results.json"
     ok = run("--submission", str(SOLUTIONS), "--exercise", "ex06", "--json", str(out), "--public-only")
     assert ok.returncode == 0, ok.stderr
-    assert "ex06  TD target and losses" in ok.stdout and "Total: 11 / 11 points" in ok.stdout
-    assert json.loads(out.read_text())["score"] == 11
+    worth = sum(t.points for t in load_tests(["ex06"]).values() if t.exercise == "ex06" and not t.hidden)
+    assert "ex06  TD target and losses" in ok.stdout and f"Total: {worth:g} / {worth:g} points" in ok.stdout
+    assert json.loads(out.read_text())["score"] == worth
 
 
 def test_check_helper_grades_one_exercise(capsys):
@@ -232,3 +237,52 @@ def test_check_helper_grades_one_exercise(capsys):
     assert "ex06  TD target and losses" in capsys.readouterr().out
     blank = check("ex04", show=False)  # the committed exercises/ (blank unless a student has worked there)
     assert blank.exercises() == ["ex04"]
+
+
+def test_hints_come_in_tiers_the_code_hint_on_request_or_on_a_second_failure(tmp_path):
+    """A failure shows what was observed and the concept; the pointer into the code comes with hints=2, or when the
+    same test fails again in a later check."""
+    from autograder import check, notebook
+
+    mutant = next(m for m in MUTANTS if m.catches == "ex06.td_target_matches_reference")
+    sub = mutant.apply(SOLUTIONS, tmp_path / "sub")
+    notebook._failed_before.clear()
+    first = check("ex06", submission=sub, show=False)
+    failed = [r for r in first.results if r.status == "failed"]
+    assert failed and all(r.code_hint for r in failed), "every failing test should have a code hint to ask for"
+    table = first.table()
+    assert all(r.hint in table for r in failed if r.hint)
+    assert not any(r.code_hint in table for r in failed), "the code hint appears only on request"
+    assert 'check("ex06", hints=2)' in table
+    again = check("ex06", submission=sub, show=False)
+    assert all(r.code_hint in again.table() for r in failed), "a second failing check shows the code hint"
+    asked = check("ex06", submission=sub, show=False, hints=2)
+    assert all(r.code_hint in asked.table() for r in failed)
+    with pytest.raises(ValueError, match="hints must be 1 or 2"):
+        check("ex06", submission=sub, show=False, hints=3)
+
+
+def test_a_checked_report_is_shown_once_in_a_notebook(monkeypatch):
+    """check("ex02") ending a notebook cell shows the table once, and no stray <GradeReport ...> line."""
+    from IPython import display as ipd
+
+    from autograder.report import GradeReport
+
+    shown = []
+    monkeypatch.setattr(ipd, "display", lambda obj: shown.append(obj))
+    report = GradeReport("sub", [])
+    report.show()  # what check() does in a notebook
+    report._ipython_display_()  # what IPython does with the cell's value
+    assert len(shown) == 1 and "<GradeReport" not in shown[0].data
+    report._ipython_display_()  # shown again when asked later
+    assert len(shown) == 2
+
+
+def test_a_scalar_keeps_its_shape_in_the_feedback():
+    import torch
+
+    from autograder import codec
+    from autograder.checks import describe, fmt, seen
+
+    back = codec.decode(codec.encode(seen(torch.tensor(1.5))))
+    assert back.shape == () and back.value.shape == () and "shape ()" in fmt(back) and describe(back).endswith("()")

@@ -370,6 +370,8 @@ def build(out: Path, train_reference_runs: bool = True, reference_budget: str = 
         path.write_text(text)
     shutil.copytree(ROOT / "autograder", bundle / "autograder",
                     ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "hidden", "edition.json"))
+    for path in sorted((bundle / "autograder" / "graded").glob("ex*.py")):
+        path.write_text(strip_references(path.read_text()))
     (bundle / "autograder" / "edition.json").write_text(json.dumps(
         {"edition": "student", "reference": "fixtures",
          "about": "the student bundle: public tests only, compared with the fixtures in autograder/fixtures/"},
@@ -401,6 +403,25 @@ def build(out: Path, train_reference_runs: bool = True, reference_budget: str = 
     return bundle
 
 
+FIXTURE_ONLY = ('raise RuntimeError("the student bundle reads this test\'s reference values from '
+                'autograder/fixtures/")')
+
+
+def strip_references(source: str) -> str:
+    """A graded test file with the body of every test's reference() replaced by one raise: the bundle reads the
+    values from its fixtures, and the code that computes them (with ddpg_ref) would show answers."""
+    lines = source.splitlines(keepends=True)
+    cuts = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ClassDef):
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef) and item.name == "reference":
+                    cuts.append((item.body[0].lineno, item.end_lineno, item.body[0].col_offset))
+    for first, last, indent in sorted(cuts, reverse=True):
+        lines[first - 1:last] = [" " * indent + FIXTURE_ONLY + "\n"]
+    return "".join(lines)
+
+
 def zip_bundle(bundle: Path, path: Path) -> Path:
     """A reproducible zip of the bundle (sorted names, fixed dates), everything under student/."""
     with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
@@ -414,34 +435,6 @@ def zip_bundle(bundle: Path, path: Path) -> Path:
 
 # ---- verifying -----------------------------------------------------------------------------------------------------
 
-def _normalise(text: str) -> str:
-    """Code lines, stripped, without comments and blank lines, one per line (to find pasted code anywhere)."""
-    out = []
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip() if not line.lstrip().startswith(("'", '"')) else line.strip()
-        if line:
-            out.append(re.sub(r"\s+", " ", line))
-    return "\n".join(out)
-
-
-def solution_blocks(solutions: Path = ROOT / "solutions") -> list[tuple[str, str]]:
-    """(where, normalised text) of every solution block with at least two lines of code."""
-    blocks = []
-    for path in sorted(solutions.glob("*.py")):
-        inside, lines, start = False, [], 0
-        for lineno, line in enumerate(path.read_text().splitlines(), 1):
-            if "# BEGIN SOLUTION" in line:
-                inside, lines, start = True, [], lineno
-            elif "# END SOLUTION" in line:
-                inside = False
-                text = _normalise("\n".join(lines))
-                if text.count("\n") >= 1:
-                    blocks.append((f"{path.name}:{start}", text))
-            elif inside:
-                lines.append(line)
-    return blocks
-
-
 MIN_SECRET = 12  # characters without spaces: a shorter line (`i += 1`, `else:`, `return y`) gives nothing away
 
 
@@ -449,8 +442,10 @@ def _squeeze(text: str) -> str:
     return re.sub(r"\s+", "", text)
 
 
-# The course's vocabulary rather than an answer: lines any notebook may show.
-IDIOMS = {"withtorch.no_grad():", "ifterminatedortruncated:", "obs,_=env.reset()", "forstepinrange(steps):"}
+# The course's vocabulary (gymnasium's API, torch's) rather than an answer: lines any notebook may show.
+IDIOMS = {"withtorch.no_grad():", "ifterminatedortruncated:", "obs,_=env.reset()", "forstepinrange(steps):",
+          "obs,_=env.reset(seed=seed)", "env.step(action)", "theta,theta_dot=self.state",
+          "reward(theta,theta_dot,u)"}  # the last: exercise 1's own function, called
 
 
 def _code_only(path: Path) -> str:
@@ -486,6 +481,8 @@ def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT 
                 code = line.split("  #", 1)[0].strip()
                 if code.startswith("#"):
                     continue
+                if _squeeze(code) in IDIOMS:
+                    continue
                 candidates = [code]
                 rhs = re.match(r"^(?:return|yield|[\w.\[\], ]+?\s*(?:[-+*/]?=))\s*(.+)$", code)
                 if rhs and "==" not in code.split(rhs.group(1))[0][-2:]:
@@ -511,7 +508,7 @@ def verify(bundle: Path) -> list[str]:
     for name in INSTRUCTOR_ONLY:
         if (bundle / name).exists():
             problems.append(f"{name}/ is instructor-only and must not be in the bundle")
-    blocks = solution_blocks()
+    secrets = solution_lines()
     public = {t.id for t in load_tests().values() if not t.hidden}
     hidden = {t.id for t in load_tests().values() if t.hidden}
     for path in files:
@@ -521,11 +518,10 @@ def verify(bundle: Path) -> list[str]:
         text = path.read_text(errors="replace")
         if MARKER.search(text):
             problems.append(f"{rel}: holds a BEGIN/END SOLUTION (or HIDDEN TESTS) marker")
-        flat = _normalise(text) if path.suffix != ".ipynb" else _normalise("\n".join(
-            "".join(c.get("source", "")) for c in json.loads(text).get("cells", [])))
-        for where, block in blocks:
-            if block in flat:
-                problems.append(f"{rel}: contains the solution block of solutions/{where}")
+        flat = text if path.suffix != ".ipynb" else "\n".join(
+            "".join(c.get("source", "")) for c in json.loads(text).get("cells", []))
+        for where in leaked_lines(flat, secrets):
+            problems.append(f"{rel}: contains a solution line (solutions/{where})")
         for test_id in hidden:
             name = test_id.split(".", 1)[1]
             if re.search(rf"\b(test_)?{re.escape(name)}\b", text) and name not in {t.split('.', 1)[1] for t in public}:

@@ -34,7 +34,9 @@ def _steps(out, what: str) -> tuple:
 
 
 @graded(EX, 2, "observation(body) is [cos theta, sin theta, theta_dot], float32 of shape (3,)",
-        hint="theta is body.angle and theta_dot is body.angular_velocity; build np.array([...], dtype=np.float32).")
+        hint="The observation encodes the angle by its cosine and sine (no jump at +-pi), then the angular speed.",
+        code_hint="The body knows its angle and its angular velocity; the array must be float32, in the order of "
+                  "the test's name.")
 class test_observation:
     CASES = [(0.3, -1.2), (4.0, 7.5), (-2.5, 0.0)]
 
@@ -50,12 +52,14 @@ class test_observation:
         for (theta, theta_dot), obs in zip(test_observation.CASES, got):
             what = f"observation(body) with theta={theta}, theta_dot={theta_dot}"
             C.expect_array(obs, what, shape=(3,), dtype=np.float32)
-            want = np.array([math.cos(theta), math.sin(theta), theta_dot], dtype=np.float32)
+            want = np.float32([np.cos(theta), np.sin(theta), theta_dot])
             C.expect_close(obs, want, what, atol=1e-6, hint="The order is [cos theta, sin theta, theta_dot].")
 
 
 @graded(EX, 2, "reward(theta, theta_dot, u) matches Pendulum-v1's, with theta wrapped to [-pi, pi)",
-        hint="r = -(wrap(theta)**2 + 0.1 * theta_dot**2 + 0.001 * u**2) with wrap(x) = (x + pi) % (2 pi) - pi.")
+        hint="The cost is 0 only upright and still: it penalises the angle from upright (wrapped, so that 2 pi + "
+             "0.2 costs like 0.2), the speed and the torque, with weights 1, 0.1 and 0.001.",
+        code_hint="Wrap theta into [-pi, pi) with a modulo of 2 pi after shifting by pi, then shift back.")
 class test_reward:
     CASES = [(0.0, 0.0, 0.0), (0.5, -2.0, 1.5), (math.pi - 0.01, 8.0, -2.0), (4.0, 1.0, 0.25), (-7.0, -3.0, 2.0),
              (2 * math.pi + 0.2, 0.5, -1.0)]
@@ -85,8 +89,10 @@ class test_reward:
 
 
 @graded(EX, 2, "reset(seed) gives Pendulum-v1's start state for that seed, and reset() keeps drawing",
-        hint="if seed is not None (or there is no Generator yet): self.rng = np.random.default_rng(seed); then "
-             "theta, theta_dot = self.rng.uniform(low=[-pi, -1], high=[pi, 1]) in ONE call; rebuild; return (obs, {}).")
+        hint="A seed makes a new Generator; no seed keeps drawing from the one made last. Pendulum-v1 draws theta "
+             "in [-pi, pi] and theta_dot in [-1, 1].",
+        code_hint="Pendulum-v1 draws both numbers in ONE uniform call with low and high arrays (that call order is what "
+                  "makes your start states equal to its for the same seed).")
 class test_reset_seeded:
     SEEDS = (0, 1, 42)
 
@@ -126,8 +132,10 @@ class test_reset_seeded:
 
 
 @graded(EX, 3, "step(action) follows the reference simulation (10 and 3 sub-steps), observation and reward",
-        hint="1. clip u; 2. reward from the state BEFORE moving; 3. for each sub-step: body.torque = u, then "
-             "space.step(dt / substeps); 4. clip theta_dot with self.place; 5. count the step.")
+        hint="A step costs what the state was when the torque was chosen (before moving); the physics runs dt "
+             "seconds in substeps equal slices, with the torque applied during each one.",
+        code_hint="Pymunk forgets body.torque after every space.step: set it before each sub-step; then clip the "
+                  "speed (self.place) and count the step.")
 class test_step_matches_reference:
     SUBSTEPS = (10, 3)
 
@@ -167,8 +175,10 @@ class test_step_matches_reference:
 
 
 @graded(EX, 1, "step clips the torque to [-2, 2] and the speed to [-8, 8]",
-        hint="u = clip(action[0], -max_torque, max_torque) before using it; after the sub-steps, if |theta_dot| > "
-             "max_speed call self.place(theta, clipped theta_dot).")
+        hint="The motor cannot give more than max_torque, and the pendulum is not allowed past max_speed: both "
+             "limits hold for every step, and the reward uses the torque actually applied.",
+        code_hint="Clip the torque before the reward and the physics use it; clip the speed after the sub-steps, "
+                  "through self.place.")
 class test_step_clips:
     CASES = [(5.0, 0.3, 0.0), (-7.0, 1.0, 2.0), (2.0, math.pi, 7.9), (-2.0, -math.pi, -7.95)]
 
@@ -202,8 +212,10 @@ class test_step_clips:
 
 
 @graded(EX, 1, "episodes are truncated at the time limit (never terminated)",
-        hint="terminated is always False (the pendulum has no terminal state); truncated = self.t >= "
-             "self.max_episode_steps after counting the step; reset() sets self.t = 0.")
+        hint="terminated says that s' is a terminal state, one with no future: a pendulum has none. truncated "
+             "says that the time limit cut the episode: it comes once max_episode_steps steps are counted since "
+             "the last reset.",
+        code_hint="Count the step in step() before deciding truncated; reset() starts the count again.")
 class test_time_limit:
     LIMITS = (200, 5)
 
@@ -233,7 +245,8 @@ class test_time_limit:
 
 
 @graded(EX, 2, "discounted_return(rewards, gamma) = sum_t gamma^t r_t",
-        hint="The first reward is not discounted: G = r_0 + gamma r_1 + gamma^2 r_2 + ...")
+        hint="The first reward is not discounted: G = r_0 + gamma r_1 + gamma^2 r_2 + ...",
+        code_hint="Either sum gamma**t * r_t over t, or go backwards through the rewards with G <- r + gamma G.")
 class test_discounted_return:
     REWARDS = [1.0, -2.0, 0.5, 3.0, -1.0]
     GAMMAS = (0.9, 1.0, 0.0)
@@ -277,8 +290,10 @@ def _policy(obs):
 
 
 @graded(EX, 1, "rollout(env, policy, seed) runs one episode and returns its rewards",
-        hint="obs, _ = env.reset(seed=seed); then loop: obs, r, terminated, truncated, _ = env.step(policy(obs)); "
-             "append r; stop when terminated or truncated (or after max_steps).")
+        hint="An episode: reset the env once with the seed, then act on the latest observation until the env says "
+             "the episode has ended (either flag) or max_steps rewards are collected.",
+        code_hint="env.reset(seed=...) returns (obs, info); env.step returns five values, and the next action is "
+                  "policy applied to the observation step just returned.")
 class test_rollout:
     # On gymnasium's Pendulum-v1, not ddpg_ref/PymunkPendulum-v0: rollout works with any env, and in the student
     # edition that env runs the student's own PendulumMDP (autograder/student_pendulum.py): this test would then

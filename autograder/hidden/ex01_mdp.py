@@ -12,7 +12,8 @@ EX = "ex01"
 
 
 @graded(EX, 1, "reset(seed=7) and 100 random steps with one sub-step follow the reference", hidden=True,
-        hint="Nothing in reset or step may depend on the default substeps, max_episode_steps or seed.")
+        hint="Nothing in reset or step may depend on the default substeps, max_episode_steps or seed.",
+        code_hint="Read self.substeps, self.max_episode_steps and self.dt wherever you use them, not the defaults.")
 class test_one_substep_episode:
     def reference():
         actions = np.random.default_rng(5).uniform(-3.0, 3.0, size=(100, 1)).astype(np.float32)
