@@ -3,6 +3,7 @@ and the Gradescope autograder (make gradescope), each run as an instructor would
 
 from __future__ import annotations
 
+import ast
 import csv
 import json
 import os
@@ -104,6 +105,12 @@ def test_bundle_has_no_answers(bundle):
     fixture_ids = {i for p in (bundle / "autograder/fixtures").glob("*.json")
                    for i in json.loads(p.read_text())["tests"]}
     assert fixture_ids and not fixture_ids & hidden
+    # the code that computes the reference values (from ddpg_ref) stays behind: the fixtures stand in for it
+    for path in (bundle / "autograder" / "graded").glob("ex*.py"):
+        tree = ast.parse(path.read_text())
+        bodies = [f.body for c in ast.walk(tree) if isinstance(c, ast.ClassDef) for f in c.body
+                  if isinstance(f, ast.FunctionDef) and f.name == "reference"]
+        assert bodies and all(len(b) == 1 and isinstance(b[0], ast.Raise) for b in bodies), path.name
 
 
 def test_zip_mirrors_the_bundle(bundle):
@@ -124,9 +131,18 @@ def test_verify_catches_what_must_not_ship(bundle, tmp_path):
     next(c for c in data["cells"] if c["cell_type"] == "code")["outputs"] = [{"output_type": "stream", "name": "stdout",
                                                                               "text": "42"}]
     nb.write_text(json.dumps(data))
+    # one line of a one-line solution block, pasted into a hint of a graded file and into a notebook's prose
+    secrets = release.solution_lines()
+    line, where = next((k, v) for k, v in secrets.items() if v.startswith("ex06_losses.py"))
+    graded = bad / "autograder" / "graded" / "ex05_noise.py"
+    graded.write_text(graded.read_text() + f"\n# hint: {line}\n")
+    data["cells"].append({"cell_type": "markdown", "metadata": {}, "source": f"Write `{line}` here."})
+    nb.write_text(json.dumps(data))
     problems = "\n".join(release.verify(bad))
     assert "exercises/ex06_losses.py: holds a BEGIN/END SOLUTION" in problems
-    assert "contains the solution block of solutions/ex06_losses.py" in problems
+    assert "exercises/ex06_losses.py: contains a solution line (solutions/ex06_losses.py" in problems
+    assert f"autograder/graded/ex05_noise.py: contains a solution line (solutions/{where})" in problems
+    assert f"notebooks/{nb.name}: contains a solution line (solutions/{where})" in problems
     assert "autograder/hidden/ is instructor-only" in problems
     assert "ddpg_ref/losses.py is a withheld module" in problems and "defines td_target" in problems
     assert "ddpg_ref/envs/pendulum.py is not the student edition's" in problems
