@@ -7,9 +7,11 @@ Shapes (B = batch size):
     obs, next_obs   (B, obs_dim)      actions   (B, act_dim)      rewards, terminated   (B,)
 all float32 torch tensors.
 
-Storage: five NumPy arrays allocated ONCE, in __init__, with `capacity` rows each. A write index goes round and
-round: when the buffer is full, the oldest transition is overwritten. Adding is O(1), and sampling B transitions is
-O(B) however many are stored (a Python deque with random.sample is O(n) per draw: see exercise 9).
+Storage: five NumPy arrays allocated ONCE, in __init__, with `capacity` rows each. A write position goes round and
+round: when the buffer is full, the oldest transition is overwritten. Adding must cost O(1) and sampling B
+transitions O(B), however many are stored: think about what reading row j costs in the container you choose.
+
+At the end: two short questions, answered with a formula (check("ex02") grades them too).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ class Batch(NamedTuple):
     actions: torch.Tensor  # (B, act_dim)
     rewards: torch.Tensor  # (B,)
     next_obs: torch.Tensor  # (B, obs_dim)
-    terminated: torch.Tensor  # (B,)  1.0 where s' is a terminal state, 0.0 otherwise (a time limit is NOT terminal)
+    terminated: torch.Tensor  # (B,)  1.0 where s' is a terminal state, 0.0 otherwise
 
 
 class ReplayBuffer:
@@ -37,15 +39,16 @@ class ReplayBuffer:
         obs, next_obs: float32 arrays (capacity, obs_dim)
         actions: float32 array (capacity, act_dim)
         rewards, terminated: float32 arrays (capacity,)
-        index: the row the next transition goes to
-        size: how many rows hold a transition (at most capacity)
-        rng: np.random.default_rng(seed), the only source of randomness
+        index: the row the next transition goes to (0 at first)
+        size: how many rows hold a transition (0 at first, at most capacity)
+        rng: a NumPy Generator made from `seed` (np.random.default_rng), the buffer's only source of randomness
     """
 
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, seed: int | None = None):
         self.capacity, self.obs_dim, self.act_dim = capacity, obs_dim, act_dim
-        # Hint: np.zeros((capacity, obs_dim), dtype=np.float32) allocates all the memory now, once.
-        # BEGIN SOLUTION: allocate the five arrays with capacity rows, set index = size = 0, make the Generator
+        # Hint: all the memory the buffer will ever need is known now. Which NumPy call reserves it, filled with
+        # zeros, with the dtype the tensors must have?
+        # BEGIN SOLUTION: allocate the five arrays (shapes and dtype above), start index and size, make the Generator
         self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.actions = np.zeros((capacity, act_dim), dtype=np.float32)
         self.rewards = np.zeros(capacity, dtype=np.float32)
@@ -63,12 +66,14 @@ class ReplayBuffer:
     def add(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
         """Store one transition. obs, next_obs: (obs_dim,); action: (act_dim,); reward: a number; terminated: a bool.
 
-        Write row self.index, then move the index on by one, wrapping round to 0 at the end (the ring); the size grows
-        until it reaches the capacity.
+        With i the write position (self.index), C the capacity (self.capacity) and n the count (self.size):
+            row i of each array <- s, a, r, s', d        (d as 1.0 or 0.0)
+            i <- the next row, wrapping round to row 0 after row C - 1
+            n <- n + 1, but never more than C
         """
-        # Pitfall: store `terminated`, never `terminated or truncated`: an episode cut by the time limit still
-        # bootstraps from s' (see exercises 6 and 9).
-        # BEGIN SOLUTION: write the row at self.index, advance the index modulo the capacity, grow the size
+        # Pitfall: the buffer stores whichever flag the caller passes as `terminated`. Of `terminated` and
+        # `truncated`, which one says that s' has no future value? (exercise 6 builds its target from this flag.)
+        # BEGIN SOLUTION: write row self.index of every array, move the index on round the ring, grow the size
         i = self.index
         self.obs[i] = obs
         self.actions[i] = action
@@ -82,11 +87,15 @@ class ReplayBuffer:
     def sample(self, batch_size: int) -> Batch:
         """batch_size transitions drawn uniformly, with replacement, from the stored ones, as a Batch of tensors.
 
-        Raise a ValueError when fewer than batch_size transitions are stored.
+            if B > n: raise ValueError (say how many are stored)
+            j_1, ..., j_B ~ Uniform{0, ..., n - 1}, independent      (B = batch_size, n = self.size)
+            return Batch(obs[j], actions[j], rewards[j], next_obs[j], terminated[j])    float32 tensors
+
+        Draw the B row numbers with ONE call of self.rng's `integers` method (mind which end of its range is
+        excluded): that is the reference's draw, so your batches match it for the same seed.
         """
-        # Hint: idx = self.rng.integers(0, self.size, size=batch_size) picks the rows (use exactly this call and your
-        # batches match the reference's for the same seed); self.obs[idx] gathers them; torch.from_numpy converts.
-        # BEGIN SOLUTION: check there are enough transitions, draw the row indices, gather the rows into a Batch
+        # Pitfall: before the buffer is full, which rows hold a transition, and what is in the others?
+        # BEGIN SOLUTION: refuse too large a batch, draw the B row numbers once, gather every array's rows with them
         if batch_size > self.size:
             raise ValueError(f"asked for {batch_size} transitions but only {self.size} are stored")
         idx = self.rng.integers(0, self.size, size=batch_size)
@@ -98,3 +107,30 @@ class ReplayBuffer:
             terminated=torch.from_numpy(self.terminated[idx]),
         )
         # END SOLUTION
+
+
+# ---- questions: answer each with a formula in the arguments (check("ex02") grades them) ----------------------------
+
+def question_expected_replays(capacity: int, batch_size: int, updates_per_step: int = 1) -> float:
+    """How many times, on average, is one transition drawn into a batch during its life in the buffer?
+
+    The buffer is full (it holds `capacity` transitions). Every env step adds one transition, which overwrites the
+    oldest, and then makes `updates_per_step` updates, each on a batch of `batch_size` rows drawn uniformly with
+    replacement. Count from the step a transition is added to the step it is overwritten.
+    """
+    # BEGIN SOLUTION: the expected number of draws of one transition between its add and its overwrite
+    # It lives `capacity` steps; each update draws a given row batch_size / capacity times on average: capacity cancels.
+    return float(batch_size * updates_per_step)
+    # END SOLUTION
+
+
+def question_distinct_in_batch(n_stored: int, batch_size: int) -> float:
+    """The expected number of DIFFERENT transitions in one batch of `batch_size` draws from `n_stored` transitions.
+
+    The draws are uniform and with replacement, as in sample(). (For n_stored = batch_size = 128 it is well below
+    128: how far below?)
+    """
+    # BEGIN SOLUTION: the expected number of different rows in one batch
+    # Linearity of expectation: each of the n rows is missed by all B independent draws with probability (1 - 1/n)^B.
+    return n_stored * (1.0 - (1.0 - 1.0 / n_stored) ** batch_size)
+    # END SOLUTION

@@ -1,12 +1,14 @@
 """Exercise 3: the actor mu(s) and the critic Q(s, a), two small multilayer perceptrons.
 
-Shapes (B = batch size):
+Shapes (B = batch size, B = 1 included):
     Actor:  obs (B, obs_dim)                         -> actions (B, act_dim), every action inside [low, high]
-    Critic: obs (B, obs_dim), actions (B, act_dim)   -> Q-values (B,)        (not (B, 1)!)
+    Critic: obs (B, obs_dim), actions (B, act_dim)   -> Q-values (B,), the shape of the rewards of exercise 2
 
 Layer layout (the tests copy the reference's weights into yours, so keep this order):
     Actor:  Linear(obs_dim, h1), ReLU, Linear(h1, h2), ReLU, Linear(h2, act_dim), then tanh and the action scaling
-    Critic: Linear(obs_dim + act_dim, h1), ReLU, Linear(h1, h2), ReLU, Linear(h2, 1), then squeeze to (B,)
+    Critic: Linear(obs_dim + act_dim, h1), ReLU, Linear(h1, h2), ReLU, Linear(h2, 1), input [obs, action] in that order
+
+At the end: two short questions, answered with a formula (check("ex03") grades them too).
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ def mlp(sizes: Sequence[int], final_init: float = 3e-3) -> nn.Sequential:
     The last layer's weight and bias start at U(-final_init, final_init), as in the DDPG paper, so that the first
     actions and Q-values are close to zero; the other layers keep PyTorch's default initialisation.
     """
-    # Hint: nn.init.uniform_(layer.weight, -final_init, final_init) initialises in place.
-    # BEGIN SOLUTION: build the list of Linear and ReLU layers, initialise the last Linear, wrap in nn.Sequential
+    # Hint: torch.nn.init holds in-place initialisers (their names end in an underscore). Which layer starts small,
+    # and which of its tensors?
+    # BEGIN SOLUTION: build the Linear and ReLU layers, re-initialise the last Linear, wrap them in an nn.Sequential
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
@@ -40,11 +43,13 @@ def mlp(sizes: Sequence[int], final_init: float = 3e-3) -> nn.Sequential:
 
 
 class Actor(nn.Module):
-    """The deterministic policy a = mu(s) = action_scale * tanh(net(s)) + action_bias.
+    """The deterministic policy mu(s) = c * tanh(f(s)) + b, elementwise, with f = self.net.
 
-    action_scale = (high - low) / 2 and action_bias = (high + low) / 2, both float32 tensors of shape (act_dim,),
-    are registered BUFFERS: saved with the weights and moved by .to(device), but not parameters, so no optimiser
-    changes them. On Pendulum (low = -2, high = 2) the scale is 2 and the bias 0.
+    c (`action_scale`) and b (`action_bias`), float32 tensors of shape (act_dim,), are chosen so that tanh's range
+    (-1, 1) lands exactly on (low, high), in every action dimension: -1 on low, +1 on high. Derive them from low
+    and high (the bounds need not be symmetric: [0, 1] is a valid action space).
+    They are registered BUFFERS named action_scale and action_bias: saved in the state_dict and moved by
+    .to(device), but not parameters, so no optimiser changes them.
     """
 
     def __init__(self, obs_dim: int, act_dim: int, action_low, action_high, hidden: Sequence[int] = (256, 256)):
@@ -52,8 +57,8 @@ class Actor(nn.Module):
         self.obs_dim, self.act_dim = obs_dim, act_dim
         low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
         high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
-        # Hint: self.register_buffer("action_scale", tensor) makes a buffer.
-        # BEGIN SOLUTION: self.net = mlp(obs_dim -> hidden... -> act_dim); register action_scale and action_bias
+        # Hint: nn.Module has a method that registers a tensor as a buffer, under a name.
+        # BEGIN SOLUTION: self.net (obs_dim -> hidden... -> act_dim); action_scale and action_bias from the bounds
         self.net = mlp([obs_dim, *hidden, act_dim])
         self.register_buffer("action_scale", (high - low) / 2)
         self.register_buffer("action_bias", (high + low) / 2)
@@ -61,27 +66,52 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """obs (B, obs_dim) -> actions (B, act_dim) inside [low, high]."""
-        # Pitfall: tanh alone gives actions in [-1, 1]: on Pendulum the agent could never use more than half its torque.
-        # BEGIN SOLUTION: squash the network's output with tanh, then scale and shift it into [low, high]
+        # Pitfall: which actions can tanh reach by itself, and which does the env accept?
+        # BEGIN SOLUTION: squash the network's output, then map (-1, 1) onto (low, high)
         return self.action_scale * torch.tanh(self.net(obs)) + self.action_bias
         # END SOLUTION
 
 
 class Critic(nn.Module):
-    """The action-value function Q(s, a): the observation and the action are concatenated at the input."""
+    """The action-value function Q(s, a) = g([s; a]), with g = self.net: one number per (state, action) pair.
+
+    [s; a] joins the observation and the action into one input vector of length obs_dim + act_dim, obs first.
+    """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256)):
         super().__init__()
         self.obs_dim, self.act_dim = obs_dim, act_dim
-        # BEGIN SOLUTION: self.net = mlp(obs_dim + act_dim -> hidden... -> 1)
+        # BEGIN SOLUTION: self.net (obs_dim + act_dim -> hidden... -> 1)
         self.net = mlp([obs_dim + act_dim, *hidden, 1])
         # END SOLUTION
 
     def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """obs (B, obs_dim), action (B, act_dim) -> Q (B,)."""
-        # Pitfall: the last layer gives (B, 1). Subtracting a (B,) target from a (B, 1) Q broadcasts to (B, B):
-        # no error, just a wrong loss. Squeeze the last dimension here, once, so every Q in the course is (B,).
-        # BEGIN SOLUTION: concatenate obs and action along the last dim, run the net, squeeze (B, 1) -> (B,)
+        # Pitfall: what shape does the last Linear give? What does Q - y do when Q and the target y (B,) differ in
+        # shape, and what must still be true at B = 1? The actor will learn through dQ/da: keep the graph intact.
+        # BEGIN SOLUTION: join obs and action on the feature dimension, run the net, return one Q per row, shape (B,)
         x = torch.cat([obs, action], dim=-1)
         return self.net(x).squeeze(-1)
         # END SOLUTION
+
+
+# ---- questions: answer each with a formula in the arguments (check("ex03") grades them) ----------------------------
+
+def question_tanh_slope(action: float, low: float, high: float) -> float:
+    """How much of the gradient does the actor's tanh pass back, when the actor outputs `action` in [low, high]?
+
+    That is tanh'(x) = d tanh(x) / dx at the pre-activation x = f(s) behind that action: 1 for the action in the
+    middle of the range, near 0 close to a bound (where the actor learns slowly). One action dimension.
+    """
+    # Hint: tanh'(x) = 1 - tanh(x)^2, and the action is not tanh(x) itself.
+    # BEGIN SOLUTION: tanh's slope behind that action
+    u = (2.0 * action - (high + low)) / (high - low)
+    return 1.0 - u * u
+    # END SOLUTION
+
+
+def question_parameter_count(sizes: Sequence[int]) -> int:
+    """How many trained numbers (weights and biases) does mlp(sizes) hold? E.g. sizes = [3, 64, 64, 1] for the actor."""
+    # BEGIN SOLUTION: the number of weights and biases in mlp(sizes)
+    return sum((n_in + 1) * n_out for n_in, n_out in zip(sizes[:-1], sizes[1:]))
+    # END SOLUTION
