@@ -9,7 +9,9 @@ EX = "ex05"
 
 
 @graded(EX, 1, "three-dimensional noises with other settings match the reference", hidden=True,
-        hint="Use act_dim, sigma, theta, dt and mu from the constructor everywhere.")
+        hint="Every setting of the constructor matters: act_dim, sigma, theta, dt and mu.",
+        code_hint="In GaussianNoise.noise and OrnsteinUhlenbeckNoise.noise: use the object's own attributes, never "
+                  "the default values.")
 class test_other_settings:
     def reference():
         from ddpg_ref.noise import GaussianNoise, OrnsteinUhlenbeckNoise

@@ -16,7 +16,8 @@ def _inputs():
 
 
 @graded(EX, 1, "a batch of one, terminal, with gamma = 0.99: target and both losses match the reference", hidden=True,
-        hint="Nothing may assume a batch size or a gamma; shapes stay (B,) even for B = 1.")
+        hint="Nothing may assume a batch size or a gamma; shapes stay (B,) even for B = 1.",
+        code_hint="In td_target, critic_loss and actor_loss: no squeeze or indexing that would change a (1,) shape.")
 class test_batch_of_one:
     def reference():
         from ddpg_ref import losses
