@@ -1,8 +1,10 @@
-"""Exercise 9: debugging DDPG. Find the six classic bugs in a listing that runs without errors, and fix them.
+"""Exercise 9: debugging DDPG. Find the seven bugs in a listing that runs without errors, and fix them.
 
 The listing below looks like many DDPG tutorials: it runs, prints losses, and never learns to swing the pendulum up.
-Six bugs hide in it; none raises an exception. Read it piece by piece, and for every piece write a fixed version in
-the second part of this file. Leave the listing as it is (the notebook runs it to show each bug's symptom).
+Seven bugs hide in it; none raises an exception. Read it piece by piece, and for every piece write a fixed version in
+the second part of this file. Leave the listing as it is (the notebook runs it to show what each bug does).
+The notebook's experiments show most of the bugs; at least one shows itself only when check("ex09") tries a piece
+in a setting the notebook never uses. Read the checks' messages: they say what they saw.
 
 Shapes to aim for: obs (B, obs_dim), actions (B, act_dim), rewards, terminated and Q-values (B,).
 """
@@ -79,9 +81,11 @@ class BuggyOUNoise:
         self.x = np.full(act_dim, mu, dtype=np.float64)
 
     def noise(self) -> np.ndarray:
-        dx = self.theta * (self.mu - self.x) * self.dt + self.sigma * np.sqrt(self.dt) * self.rng.random(self.act_dim)
+        dx = self.theta * (self.mu - self.x) * self.dt + self.sigma * self.dt * self.rng.random(self.act_dim)
         self.x = self.x + dx
         return self.x.copy()
+
+    __call__ = noise
 
     def reset(self) -> None:
         self.x = np.full(self.act_dim, self.mu, dtype=np.float64)
@@ -92,14 +96,15 @@ def buggy_done_flag(terminated: bool, truncated: bool) -> bool:
     return terminated or truncated
 
 
-def buggy_td_target(critic_target: nn.Module, actor_target: nn.Module, batch: Batch, gamma: float) -> torch.Tensor:
-    next_q = critic_target(batch.next_obs, actor_target(batch.next_obs))
-    return batch.rewards + gamma * (1.0 - batch.terminated) * next_q
+def buggy_td_target(reward: torch.Tensor, terminated: torch.Tensor, next_q: torch.Tensor,
+                    gamma: float) -> torch.Tensor:
+    return reward + gamma * (1.0 - terminated) * next_q
 
 
 def buggy_critic_update(critic: nn.Module, critic_target: nn.Module, actor_target: nn.Module,
                         optimizer: torch.optim.Optimizer, batch: Batch, gamma: float) -> float:
-    y = buggy_td_target(critic_target, actor_target, batch, gamma)
+    next_q = critic_target(batch.next_obs, actor_target(batch.next_obs))
+    y = buggy_td_target(batch.rewards, batch.terminated, next_q, gamma)
     q = critic(batch.obs, batch.actions)
     loss = ((q - y) ** 2).mean()
     optimizer.zero_grad()
@@ -114,15 +119,17 @@ def buggy_critic_update(critic: nn.Module, critic_target: nn.Module, actor_targe
 
 
 class FixedReplayBuffer:
-    """The listing's buffer, fixed: same API as ex02's ReplayBuffer(capacity, obs_dim, act_dim, seed).
+    """The listing's buffer, fixed, with the API of ex02's ReplayBuffer(capacity, obs_dim, act_dim, seed).
 
-    add(obs, action, reward, next_obs, terminated) and sample(batch_size) -> Batch; len() gives the size.
-    Your ex02 ReplayBuffer is a fine answer: you may copy it here.
+    add(obs, action, reward, next_obs, terminated); sample(batch_size) -> Batch of float32 tensors, drawn uniformly
+    with replacement; len(buffer) gives how many are stored; when full, the oldest transition makes room.
+    The attributes are ex02's (the checks look at them): obs, actions, rewards, next_obs, terminated, index, size, rng.
     """
 
-    # Hint: what does random.sample cost on a deque of a million transitions? What does indexing a NumPy array cost?
+    # Hint: time BuggyReplayBuffer.sample with a thousand and with a hundred thousand transitions stored. What does
+    # reaching the k-th element of a deque cost? And the k-th row of an array?
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, seed: int | None = None):
-        # BEGIN SOLUTION: preallocate arrays of capacity rows; index = size = 0; rng = np.random.default_rng(seed)
+        # BEGIN SOLUTION: the storage of exercise 2, the ring's write index and size, and the random generator
         self.capacity = capacity
         self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.actions = np.zeros((capacity, act_dim), dtype=np.float32)
@@ -139,7 +146,7 @@ class FixedReplayBuffer:
         # END SOLUTION
 
     def add(self, obs, action, reward, next_obs, terminated) -> None:
-        # BEGIN SOLUTION: write the row at the ring index, then advance it (wrapping round) and grow the size
+        # BEGIN SOLUTION: store one transition in the ring
         i = self.index
         self.obs[i], self.actions[i], self.next_obs[i] = obs, action, next_obs
         self.rewards[i], self.terminated[i] = reward, float(terminated)
@@ -148,8 +155,9 @@ class FixedReplayBuffer:
         # END SOLUTION
 
     def sample(self, batch_size: int) -> Batch:
-        # Hint: self.rng.integers(0, len(self), size=batch_size) picks the rows, as in ex02.
-        # BEGIN SOLUTION: draw the row indices and gather each array's rows into a Batch of tensors
+        # Hint: draw the B row numbers from {0, ..., size - 1} with self.rng exactly as in exercise 2, and your batches
+        # are the reference's for the same seed.
+        # BEGIN SOLUTION: batch_size stored transitions drawn uniformly, as a Batch of float32 tensors
         idx = self.rng.integers(0, self.size, size=batch_size)
         arrays = (self.obs, self.actions, self.rewards, self.next_obs, self.terminated)
         return Batch(*(torch.from_numpy(a[idx]) for a in arrays))
@@ -157,30 +165,54 @@ class FixedReplayBuffer:
 
 
 class FixedActor(nn.Module):
-    """The listing's actor, fixed: FixedActor(obs_dim, act_dim, action_low, action_high, hidden) -> (B, act_dim).
+    """The listing's actor, fixed: FixedActor(obs_dim, act_dim, action_low, action_high, hidden), obs (B, obs_dim) ->
+    actions (B, act_dim), for an env whose actions lie in [action_low, action_high] (any Box bounds, asymmetric too).
 
-    Keep the layer layout of buggy_mlp (the tests copy weights in), and register any constants as buffers.
+    Keep the layer layout of buggy_mlp (the checks copy weights in); constants go in registered buffers.
     """
 
-    # Hint: which actions can BuggyActor produce on Pendulum, whose torque goes from -2 to 2?
+    # Hint: which actions can BuggyActor produce? Which torques does Pendulum accept (env.action_space)?
     def __init__(self, obs_dim: int, act_dim: int, action_low, action_high, hidden: Sequence[int] = (256, 256)):
         super().__init__()
         low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
         high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
-        # BEGIN SOLUTION: the same network as BuggyActor, plus the action scale and bias as registered buffers
+        # BEGIN SOLUTION: the network (BuggyActor's layout) and the constants it needs, as registered buffers
         self.net = buggy_mlp([obs_dim, *hidden, act_dim])
         self.register_buffer("action_scale", (high - low) / 2)
         self.register_buffer("action_bias", (high + low) / 2)
         # END SOLUTION
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        # BEGIN SOLUTION: scale and shift the tanh output into [action_low, action_high]
+        # BEGIN SOLUTION: actions (B, act_dim) that cover [action_low, action_high]
         return self.action_scale * torch.tanh(self.net(obs)) + self.action_bias
         # END SOLUTION
 
 
+class FixedCritic(nn.Module):
+    """The listing's critic, fixed: FixedCritic(obs_dim, act_dim, hidden), Q(obs (B, obs_dim), action (B, act_dim)).
+
+    Keep the layer layout of buggy_mlp and the order [obs, action] of the input (the checks copy weights in).
+    """
+
+    # Hint: print the shapes of BuggyCritic's output and of a batch's rewards, for a batch of 5. How many numbers
+    # does buggy_critic_update's loss then average over?
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int] = (256, 256)):
+        super().__init__()
+        # BEGIN SOLUTION: the network (BuggyCritic's layout)
+        self.net = buggy_mlp([obs_dim + act_dim, *hidden, 1])
+        # END SOLUTION
+
+    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        # BEGIN SOLUTION: one Q-value per transition
+        return self.net(torch.cat([obs, action], dim=-1)).squeeze(-1)
+        # END SOLUTION
+
+
 class FixedOUNoise:
-    """The listing's OU noise, fixed: same constructor, noise() -> (act_dim,), reset()."""
+    """The listing's OU noise, fixed: the Ornstein-Uhlenbeck process of exercise 5, stepped with time step dt.
+
+    Same constructor as BuggyOUNoise; noise() (or calling the object) -> (act_dim,); reset() puts x back at mu.
+    """
 
     def __init__(self, act_dim: int, theta: float = 0.15, sigma: float = 0.2, dt: float = 1.0, mu: float = 0.0,
                  seed: int | None = None):
@@ -189,49 +221,53 @@ class FixedOUNoise:
         self.x = np.full(act_dim, mu, dtype=np.float64)
 
     def noise(self) -> np.ndarray:
-        # Hint: what is the mean of the listing's random increment? What should it be?
-        # BEGIN SOLUTION: the same update with a Gaussian increment, self.rng.standard_normal(self.act_dim)
+        # Hint: what are the mean and the spread of the listing's random kick? What should they be (exercise 5)?
+        # BEGIN SOLUTION: one step of the process, of size dt; return a copy of the new state
         drift = self.theta * (self.mu - self.x) * self.dt
         diffusion = self.sigma * np.sqrt(self.dt) * self.rng.standard_normal(self.act_dim)
         self.x = self.x + (drift + diffusion)
         return self.x.copy()
         # END SOLUTION
 
+    __call__ = noise
+
     def reset(self) -> None:
         self.x = np.full(self.act_dim, self.mu, dtype=np.float64)
 
 
 def fixed_done_flag(terminated: bool, truncated: bool) -> bool:
-    """The flag to store in the buffer: True when the TD target must NOT bootstrap from s'."""
-    # Hint: Pendulum's episodes all end by truncation after 200 steps. Is the state after step 200 worth nothing?
-    # BEGIN SOLUTION: only a true terminal state stops the bootstrap
+    """The flag to store in the buffer: True exactly when the TD target must NOT bootstrap from s'."""
+    # Hint: which of the two flags means that s' has no value? When does each of them happen on Pendulum?
+    # BEGIN SOLUTION: the flag
     return bool(terminated)
     # END SOLUTION
 
 
-def fixed_td_target(critic_target: nn.Module, actor_target: nn.Module, batch: Batch, gamma: float) -> torch.Tensor:
-    """y = r + gamma * (1 - terminated) * Q'(s', mu'(s')), shape (B,), carrying no gradient.
+def fixed_td_target(reward: torch.Tensor, terminated: torch.Tensor, next_q: torch.Tensor,
+                    gamma: float) -> torch.Tensor:
+    """The TD target of exercise 6: y = r + gamma * (1 - terminated) * next_q. reward, terminated, next_q: (B,) -> (B,).
 
-    critic_target may return (B, 1), like BuggyCritic.
+    next_q = Q'(s', mu'(s')) comes from the target networks, and may arrive still attached to their graph.
     """
-    # Hint: print the shapes of batch.rewards, next_q and the result of buggy_td_target. Then ask: after
-    # loss.backward() in buggy_critic_update, which networks have a .grad?
-    # BEGIN SOLUTION: compute next_q without gradients, squeeze it to (B,), then the usual target
-    with torch.no_grad():
-        next_q = critic_target(batch.next_obs, actor_target(batch.next_obs)).reshape(-1)
-        return batch.rewards + gamma * (1.0 - batch.terminated) * next_q
+    # Hint: after loss.backward() in buggy_critic_update, which networks hold a .grad? Which ones should?
+    # BEGIN SOLUTION: y, shape (B,)
+    y = reward + gamma * (1.0 - terminated) * next_q
+    return y.detach()
     # END SOLUTION
 
 
 def fixed_critic_update(critic: nn.Module, critic_target: nn.Module, actor_target: nn.Module,
                         optimizer: torch.optim.Optimizer, batch: Batch, gamma: float) -> float:
-    """One critic step on mean((Q(s, a) - y)^2) with y from fixed_td_target; returns the loss as a float.
+    """One step of the critic on mean((Q(s, a) - y)^2), with y from fixed_td_target; returns the loss as a float.
 
-    critic may return (B, 1), like BuggyCritic. Only the critic's parameters may change.
+    The networks follow the course's contract (your FixedCritic: Q of shape (B,)). Only the critic may change.
     """
-    # BEGIN SOLUTION: the fixed target, a (B,) Q, the mean squared error, one optimiser step
-    y = fixed_td_target(critic_target, actor_target, batch, gamma)
-    q = critic(batch.obs, batch.actions).reshape(-1)
+    # Hint: which tensors should the critic's loss be able to push on? And which of them does its backward() reach?
+    # BEGIN SOLUTION: one step of the critic on the mean squared TD error; return the loss as a float
+    with torch.no_grad():
+        next_q = critic_target(batch.next_obs, actor_target(batch.next_obs))
+    y = fixed_td_target(batch.rewards, batch.terminated, next_q, gamma)
+    q = critic(batch.obs, batch.actions)
     loss = ((q - y) ** 2).mean()
     optimizer.zero_grad()
     loss.backward()
