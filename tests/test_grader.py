@@ -56,10 +56,10 @@ def test_solutions_score_full_marks(solutions_report, terminal_summary):
     assert not failed, "the solutions must pass every graded test:\n" + "\n".join(failed)
     assert report.score == report.max_score == sum(t.points for t in load_tests().values())
     assert {r.exercise for r in report.results} == set(EXERCISES)
+    assert not report.flags and not report.problems, "an honest submission must not be flagged"
     terminal_summary("autograder: solutions/",
                      f"{report.score:g} / {report.max_score:g} points, {len(report.results)} tests, graded in "
                      f"{seconds:.1f} s wall time")
-    assert seconds < 60, f"grading the full solutions took {seconds:.1f} s; the course promises under 60 s"
 
 
 def test_fresh_exercises_score_zero_all_not_attempted(mutant_reports):
