@@ -3,7 +3,7 @@
 # overwrite a file you have changed (it stops and lists it) unless it is given --force.
 # Fresh copy of this file (your edits are lost): python tools/make_exercises.py --force --only ex08_td3
 # ruff: noqa: E501, F401, F841
-# fingerprint: a4a60805b6019fba
+# fingerprint: dba40544ed9b9982
 """Exercise 8: TD3, three changes to DDPG against its overestimation of Q (Fujimoto et al., 2018).
 
     1. clipped double Q:          two critics; the target uses the smaller of the two target critics
@@ -52,11 +52,12 @@ def make_td3_agent(obs_dim: int, act_dim: int, action_low, action_high, config: 
                    seed: int | None = None) -> TD3Agent:
     """Build the actor, two critics, their three targets and the two optimisers (as in ex07, with a second critic).
 
-    With a seed, call torch.manual_seed(seed) first. Build the networks in the order actor, critic_1, critic_2.
+    With a seed, seed torch first, so that the same seed gives the same initial weights. The two critics must be
+    independent networks (their own initial weights): the minimum of two identical critics removes nothing.
     """
     low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
     high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
-    # Hint: torch.optim.Adam([*critic_1.parameters(), *critic_2.parameters()], lr=...) holds both critics.
+    # Hint: one optimiser can hold the parameters of two networks: give Adam one list with both critics' parameters.
     raise NotImplementedError("Exercise 8.1: seed, build the three networks and their targets, and the two optimisers")
 
 
@@ -67,23 +68,39 @@ def target_policy_smoothing(actor_target: nn.Module, next_obs: torch.Tensor, noi
     next_obs (B, obs_dim) -> a' (B, act_dim). noise_std and noise_clip are in normalised units; scale =
     (high - low) / 2 converts them to the env's. action_low, action_high: float32 tensors (act_dim,).
     """
-    # Hint: draw eps with torch.randn_like(actions) * noise_std (then your draws match the reference's for the
-    # same torch seed); tensor.clamp(min, max) clips, and accepts tensors as bounds.
+    # Hint: draw eps in ONE call of torch's global generator, one standard normal per element of mu'(s') (a tensor
+    #   shaped like the target actions), times noise_std: then your draws match the reference's for the same torch
+    #   seed. tensor.clamp(min, max) clips, and accepts tensors as bounds.
+    # Pitfall: in which units is noise_clip given, and so should the noise be clipped before or after it is scaled?
     raise NotImplementedError("Exercise 8.2: target action, clipped Gaussian noise scaled to the action range, clip to the bounds")
 
 
 def clipped_double_q(critic_target_1: nn.Module, critic_target_2: nn.Module, next_obs: torch.Tensor,
                      next_actions: torch.Tensor) -> torch.Tensor:
-    """min(Q1'(s', a'), Q2'(s', a')), elementwise: (B,)."""
+    """min(Q1'(s', a'), Q2'(s', a')), elementwise: (B,) from next_obs (B, obs_dim) and next_actions (B, act_dim)."""
     raise NotImplementedError("Exercise 8.3: evaluate both target critics and take the elementwise minimum")
 
 
 def td3_update(agent: TD3Agent, batch, config: DDPGConfig) -> dict[str, float]:
     """One TD3 update. Returns {"critic_loss": float, "actor_loss": float (NaN when the actor did not move)}.
 
-    1. under torch.no_grad(): a' by target policy smoothing, next_q by clipped double Q, y = td_target (ex06);
-    2. one critic step on critic_loss(Q1(s, a), y) + critic_loss(Q2(s, a), y); then agent.updates += 1;
-    3. if agent.updates % config.policy_delay == 0: one actor step on actor_loss(Q1(s, mu(s))), then soft-update
-       the actor target and both critic targets with config.tau.
+    1. without gradients: a' = target policy smoothing of mu'(s') (sigma = config.target_policy_noise,
+       c = config.target_noise_clip), Q' = min(Q1'(s', a'), Q2'(s', a')) (clipped double Q), y from your td_target;
+    2. one critic step on L(Q1) + L(Q2), both critics regressed onto the same y; count it in agent.updates;
+    3. on every config.policy_delay-th update (counting this one): one actor step on -(1/B) sum Q1(s, mu(s)), then
+       the soft updates of the actor target and of both critic targets with config.tau.
     """
+    # Pitfall: which networks wait for the delay: only the actor, or also something the critics bootstrap from?
     raise NotImplementedError("Exercise 8.4: smoothed target with clipped double Q, both critics' step, delayed actor and target updates")
+
+
+def question_actor_updates(updates: int, policy_delay: int) -> int:
+    """After `updates` calls of td3_update on a fresh agent, how many actor steps has TD3 taken (and how many soft
+    updates of its targets)?"""
+    raise NotImplementedError("Exercise 8.5: the updates whose count is a multiple of the delay")
+
+
+def question_max_target_shift(noise_clip: float, action_low: float, action_high: float) -> float:
+    """By how much, at most, can target policy smoothing move a target action mu'(s') before the final clip to the
+    bounds, in the env's units (N*m on Pendulum), for this noise_clip and these bounds of one action dimension?"""
+    raise NotImplementedError("Exercise 8.6: the clip in normalised units, times the scale of the action range")

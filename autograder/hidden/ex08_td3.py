@@ -2,40 +2,41 @@
 
 from __future__ import annotations
 
-import torch
-
-from autograder import checks as C
-from autograder.graded.ex07_ddpg import as_batch, ref_batches
-from autograder.graded.ex08_td3 import CONFIG, NETS, _ref_agent, _student_agent, _weights
+from autograder.graded.ex07_ddpg import ref_batches
+from autograder.graded.ex08_td3 import CONFIG, _weights, judge_td3, run_td3_updates, test_td3_update_matches_reference
 from autograder.registry import graded
 
 EX = "ex08"
+DELAY_THREE = CONFIG.replace(policy_delay=3, target_policy_noise=0.1, target_noise_clip=0.1)
+ONE = CONFIG.replace(target_noise_clip=0.1)
 
 
 @graded(EX, 1, "td3_update with policy_delay = 3 over six updates matches the reference", hidden=True,
-        hint="Use config.policy_delay, config.target_policy_noise and config.target_noise_clip: no constants.")
+        hint="The delay, the smoothing's std and its clip come from the config: the update must use whatever it "
+             "says.",
+        code_hint="config.policy_delay, config.target_policy_noise and config.target_noise_clip, no constants.")
 class test_policy_delay_three:
     def reference():
-        config = CONFIG.replace(policy_delay=3, target_policy_noise=0.1, target_noise_clip=0.25)
-        weights, batches = _weights(60), ref_batches(seed=4, count=6)
-        ref, nets = _ref_agent(weights)
-        ref.config = config
-        for step, b in enumerate(batches, start=1):
-            torch.manual_seed(200 + step)
-            ref.update(as_batch(b))
-        return {"weights": weights, "batches": batches}, {name: C.params(n) for name, n in nets.items()}
+        return test_td3_update_matches_reference.reference(_weights(60), ref_batches(seed=4, count=6), DELAY_THREE,
+                                                           [201, 202, 203, 204, 205, 206])
 
     def run(m, given):
-        config = CONFIG.replace(policy_delay=3, target_policy_noise=0.1, target_noise_clip=0.25)
-        agent = _student_agent(m, given["weights"])
-        for step, b in enumerate(given["batches"], start=1):
-            torch.manual_seed(200 + step)
-            m.td3_update(agent, as_batch(b), config)
-        return {name: C.params(getattr(agent, name)) for name in NETS}
+        return run_td3_updates(m, given, DELAY_THREE)
 
     def judge(got, given, expected):
-        for name in NETS:
-            diff = C.max_diff(got[name], expected[name])
-            if diff > 1e-5:
-                C.fail(f"after six updates with policy_delay=3 agent.{name} differs from the reference's by up to "
-                       f"{diff:.3g}")
+        judge_td3(got, expected, "td3_update with policy_delay=3, target_policy_noise=0.1, target_noise_clip=0.1")
+
+
+@graded(EX, 1, "td3_update on minibatches of ONE transition matches the reference", hidden=True,
+        hint="Every tensor of a minibatch keeps its batch dimension, also when B = 1: both Q's and y are (1,).",
+        code_hint="Look for a squeeze() or an indexing that drops the batch dimension when it has size 1.")
+class test_td3_update_batch_of_one:
+    def reference():
+        return test_td3_update_matches_reference.reference(_weights(70), ref_batches(seed=6, batch=1, count=4), ONE,
+                                                           [301, 302, 303, 304])
+
+    def run(m, given):
+        return run_td3_updates(m, given, ONE)
+
+    def judge(got, given, expected):
+        judge_td3(got, expected, "td3_update on minibatches of 1")
