@@ -436,6 +436,7 @@ def zip_bundle(bundle: Path, path: Path) -> Path:
 # ---- verifying -----------------------------------------------------------------------------------------------------
 
 MIN_SECRET = 12  # characters without spaces: a shorter line (`i += 1`, `else:`, `return y`) gives nothing away
+MIN_RIGHT_SIDE = 16  # the same for a right-hand side alone (`float(reward)` says nothing; `copy.deepcopy(net)` does)
 
 
 def _squeeze(text: str) -> str:
@@ -445,7 +446,7 @@ def _squeeze(text: str) -> str:
 # The course's vocabulary (gymnasium's API, torch's) rather than an answer: lines any notebook may show.
 IDIOMS = {"withtorch.no_grad():", "ifterminatedortruncated:", "obs,_=env.reset()", "forstepinrange(steps):",
           "obs,_=env.reset(seed=seed)", "env.step(action)", "theta,theta_dot=self.state",
-          "reward(theta,theta_dot,u)"}  # the last: exercise 1's own function, called
+          "reward(theta,theta_dot,u)", "torch.manual_seed(seed)"}  # the last: exercise 1's own function, called
 
 
 def _code_only(path: Path) -> str:
@@ -464,8 +465,8 @@ def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT 
 
     A line counts when it has at least MIN_SECRET characters once its spaces are removed, and also its right-hand side
     (after `=`, `return`, `yield`), so that a hint holding only `torch.min(...)` of `return torch.min(...)` is found.
-    Lines that the exercise files show anyway as code (given code around the blocks; their comments and docstrings
-    do not count) and the IDIOMS are left out.
+    One name of a longer statement (`critic_optimizer,`) is not an answer. Lines that the exercise files show anyway
+    as code (given code around the blocks; their comments and docstrings do not count) and the IDIOMS are left out.
     """
     secrets: dict[str, str] = {}
     given = "|".join(_code_only(p) for p in sorted(exercises.glob("*.py")))
@@ -479,17 +480,17 @@ def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT 
                 inside = False
             elif inside:
                 code = line.split("  #", 1)[0].strip()
-                if code.startswith("#"):
-                    continue
-                if _squeeze(code) in IDIOMS:
+                if code.startswith("#") or _squeeze(code) in IDIOMS:
                     continue
                 candidates = [code]
                 rhs = re.match(r"^(?:return|yield|[\w.\[\], ]+?\s*(?:[-+*/]?=))\s*(.+)$", code)
                 if rhs and "==" not in code.split(rhs.group(1))[0][-2:]:
                     candidates.append(rhs.group(1))
-                for candidate in candidates:
+                for candidate, shortest in zip(candidates, (MIN_SECRET, MIN_RIGHT_SIDE)):
                     flat = _squeeze(candidate)
-                    if len(flat) >= MIN_SECRET and flat not in given and flat not in IDIOMS:
+                    if re.fullmatch(r"[\w.]+[,)\]]*", flat):
+                        continue
+                    if len(flat) >= shortest and flat not in given and flat not in IDIOMS:
                         secrets.setdefault(flat, f"{path.name}:{lineno}")
     return secrets
 

@@ -138,9 +138,9 @@ def main(argv: list[str] | None = None) -> int:
             venv = build(f"py{args.version}", find_python(args.version), environment_lines())
             pytest_args = ["-m", "pytest", "-q", *(extra or [])]
         elif args.which == "lowest":
-            from tools import matrix
-
             from packaging.requirements import Requirement
+
+            from tools import matrix
 
             tools = {"pytest", "packaging", "psutil", "ipykernel", "nbclient", "nbformat"}  # what the run needs
             package = {Requirement(r).name.lower() for r in matrix._dependencies()}

@@ -91,8 +91,8 @@ class test_reward:
 @graded(EX, 2, "reset(seed) gives Pendulum-v1's start state for that seed, and reset() keeps drawing",
         hint="A seed makes a new Generator; no seed keeps drawing from the one made last. Pendulum-v1 draws theta "
              "in [-pi, pi] and theta_dot in [-1, 1].",
-        code_hint="Pendulum-v1 draws both numbers in ONE uniform call with low and high arrays (that call order is what "
-                  "makes your start states equal to its for the same seed).")
+        code_hint="Pendulum-v1 draws both numbers in ONE uniform call with low and high arrays (that call order is "
+                  "what makes your start states equal to its for the same seed).")
 class test_reset_seeded:
     SEEDS = (0, 1, 42)
 
