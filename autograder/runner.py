@@ -258,11 +258,13 @@ def _report(job: Job, tests: dict[str, GradedTest], refs: dict, outcome: _Outcom
             given, expected = refs[test_id]
             status, message = _judge(test, raw.get("got"), given, expected)
         test_flags = [f.detail for f in flags if f.test == test_id]
+        # no hint where the student's code is not what failed the test (not imported, not graded)
+        silent = raw.get("import_failed") or message.startswith("not graded")
         results.append(TestResult(
             id=test.id, exercise=test.exercise, name=test.name, points=test.points,
             score=test.points if status == "passed" else 0.0, status=status, message=message,
-            hint="" if raw.get("import_failed") else test.hint, code_hint="" if raw.get("import_failed") else
-            test.code_hint, output=raw.get("output", ""), seconds=raw.get("seconds", 0.0), visibility=test.visibility,
+            hint="" if silent else test.hint, code_hint="" if silent else test.code_hint,
+            output=raw.get("output", ""), seconds=raw.get("seconds", 0.0), visibility=test.visibility,
             hidden=test.hidden, flags=test_flags, same_as=same_as,
         ))
     return GradeReport(str(job.submission), results, seconds, flags=flags,

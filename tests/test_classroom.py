@@ -27,6 +27,20 @@ SOLUTIONS = ROOT / "solutions"
 PY = sys.executable
 
 
+# The tests a wrong-sign actor_loss fails (carol's submission below, and the forged-results one).
+WRONG_ACTOR_LOSS = ("ex06.actor_loss", "ex06.batch_of_one")
+
+
+def _points(exercises: list[str] | None = None, hidden: bool | None = None, tests: tuple[str, ...] = ()) -> float:
+    """The points of these exercises' tests (public, hidden or both), or of the tests named."""
+    def counts(t) -> bool:
+        if tests:
+            return t.id in tests
+        return (exercises is None or t.exercise in exercises) and (hidden is None or t.hidden == hidden)
+
+    return sum(t.points for t in load_tests().values() if counts(t))
+
+
 # ---- hidden tests ----------------------------------------------------------------------------------------------------
 
 def test_hidden_tests_are_marked_and_kept_apart():
@@ -36,7 +50,8 @@ def test_hidden_tests_are_marked_and_kept_apart():
     for t in tests.values():
         assert t.hidden == t.run.__module__.startswith("autograder.hidden."), t.id
         assert (t.visibility == HIDDEN_VISIBILITY) == t.hidden, t.id
-    assert sum(t.points for t in tests.values() if not t.hidden) == 100
+    public, hidden_points = (sum(t.points for t in tests.values() if t.hidden == h) for h in (False, True))
+    assert public > 0 and 0 < hidden_points < 0.2 * (public + hidden_points), "hidden tests: about a tenth"
 
 
 # ---- fixtures --------------------------------------------------------------------------------------------------------
@@ -175,10 +190,11 @@ def test_in_the_bundle_solutions_pass_and_blank_exercises_score_zero(bundle, tmp
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     score, worth, statuses, messages, flags = out["solved"]
-    assert score == worth == 100, messages
+    public = _points(hidden=False)
+    assert score == worth == public, messages
     assert set(statuses) == {"passed"} and not flags
     score, worth, statuses, _, _ = out["blank"]
-    assert score == 0 and worth == 100 and set(statuses) == {"not_attempted"}
+    assert score == 0 and worth == public and set(statuses) == {"not_attempted"}
     assert not (bundle / "solved" / "__pycache__").exists()
     terminal_summary("classroom: the student bundle", f"solutions {out['solved'][0]:g}/100, blank exercises "
                      f"{out['blank'][0]:g}/100, with the fixtures and no ddpg_ref implementation")
@@ -274,12 +290,15 @@ def test_grade_all_writes_one_row_and_one_results_file_per_student(class_results
 
 def test_grade_all_scores_each_submission_on_its_own(class_results):
     rows, _, _ = class_results
-    assert rows["alice"]["total"] == rows["alice"]["max"] == "12" and rows["alice"]["flagged"] == "no"
+    ex06 = f"{_points(['ex06']):g}"
+    assert rows["alice"]["total"] == rows["alice"]["max"] == ex06 and rows["alice"]["flagged"] == "no"
     assert rows["bob"]["total"] == "0" and rows["bob"]["submission"] == "bob/bob/exercises"
-    assert rows["carol"]["total"] == "9"  # actor_loss (2) and the hidden test that uses it (1)
+    assert rows["carol"]["total"] == f"{_points(['ex06']) - _points(tests=WRONG_ACTOR_LOSS):g}"
     assert rows["dave"]["total"] == "0" and rows["dave"]["flagged"] == "yes" and "early-exit" in rows["dave"]["flags"]
-    assert rows["erin"]["total"] == "9" and "time limit" in (class_results[1] / "erin" / "report.txt").read_text()
-    assert rows["frank"]["total"] == "9" and "MemoryError" in (class_results[1] / "frank" / "report.txt").read_text()
+    assert rows["erin"]["total"] == rows["carol"]["total"]  # the same tests fail: actor_loss hangs
+    assert "time limit" in (class_results[1] / "erin" / "report.txt").read_text()
+    assert rows["frank"]["total"] == rows["carol"]["total"]  # actor_loss asks for too much memory
+    assert "MemoryError" in (class_results[1] / "frank" / "report.txt").read_text()
     assert rows["grace"]["total"] == "0" and "not a readable zip" in rows["grace"]["problems"]
     assert rows["mallory"]["total"] == "0" and "outside its folder" in rows["mallory"]["problems"]
     assert not (class_results[1].parent.parent / "escaped.py").exists()
@@ -350,7 +369,8 @@ def test_gradescope_reads_every_reference_from_fixtures_made_with_the_zip(grades
 def test_run_autograder_grades_the_upload_and_writes_results(gradescope_zip, tmp_path):
     results, _ = _fake_gradescope(tmp_path, gradescope_zip,
                                   {"exercises/ex06_losses.py": (SOLUTIONS / "ex06_losses.py").read_text()})
-    assert results["score"] == 12 and len(results["tests"]) == 8
+    ex06 = [t for t in load_tests().values() if t.exercise == "ex06"]
+    assert results["score"] == _points(["ex06"]) and len(results["tests"]) == len(ex06)
     assert {t["name"]: t["visibility"] for t in results["tests"]}[
         "ex06: a batch of one, terminal, with gamma = 0.99: target and both losses match the reference"
     ] == HIDDEN_VISIBILITY
@@ -369,7 +389,9 @@ def test_run_autograder_replaces_and_flags_a_results_file_written_by_the_submiss
         "        json.dump({'score': 1000, 'tests': []}, f)\n"
         "    return q_of_policy.mean()"))
     results, _ = _fake_gradescope(tmp_path, gradescope_zip, {"ex06_losses.py": cheat})
-    assert results["score"] == 9  # actor_loss and the hidden test that uses it are wrong; the forged 1000 is gone
+    # the forged 1000 is gone; the tests before actor_loss count, and the process is not trusted after the attempt
+    order = [t.id for t in load_tests().values() if t.exercise == "ex06"]
+    assert results["score"] == _points(tests=tuple(order[:order.index("ex06.actor_loss")]))
     assert "forged-results" in results["output"] and results["extra_data"]["flagged"]
 
 

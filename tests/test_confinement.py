@@ -29,6 +29,7 @@ from pathlib import Path
 import pytest
 
 from autograder import grade_many, runner
+from autograder.registry import load_tests
 from autograder.runner import GraderError, Limits
 from autograder.sandbox import Template
 
@@ -303,7 +304,8 @@ def test_a_change_to_the_courses_files_is_flagged_and_refuses_later_gradings(tmp
             grade_many({"third": second}, ["ex06"])
     finally:
         target.write_bytes(original)
-    assert grade_many({"third": second}, ["ex06"])["third"].score == 12, "graded again once restored"
+    worth = sum(t.points for t in load_tests(["ex06"]).values() if t.exercise == "ex06")
+    assert grade_many({"third": second}, ["ex06"])["third"].score == worth, "graded again once restored"
 
 
 # ---- what the child reports ----------------------------------------------------------------------------------------

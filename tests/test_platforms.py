@@ -2,7 +2,7 @@
 simulated here: a sitecustomize removes pwd, resource, os.fork, os.killpg, os.setsid, SIGALRM, setitimer and /proc,
 and makes Popen refuse pass_fds as Windows does, in the grading process and in every child it starts.
 
-What it shows: the whole course grades there (solutions 109/109), a hang is stopped by the grading process's
+What it shows: the whole course grades there (solutions get every point), a hang is stopped by the grading process's
 watchdog, memory is watched through psutil, and the grader says once what it cannot enforce."""
 
 from __future__ import annotations
@@ -114,7 +114,10 @@ def test_the_simulation_removes_what_it_says(no_unix):
 
 def test_solutions_get_full_marks_without_unix(no_unix, tmp_path):
     results, stderr, _ = _grade(no_unix, SOLUTIONS, tmp=tmp_path)
-    assert results["score"] == results["extra_data"]["max_score"] == 109, [
+    from autograder.registry import load_tests
+
+    every_point = sum(t.points for t in load_tests().values())
+    assert results["score"] == results["extra_data"]["max_score"] == every_point, [
         t for t in results["tests"] if t["score"] < t["max_score"]]
     assert not results["extra_data"]["flags"] and not results["extra_data"]["problems"]
     assert stderr.count("no SIGALRM here") == 1, stderr  # said once, not once per test or per child
