@@ -407,3 +407,10 @@ def test_collect_lists_every_student(tmp_path):
     (tmp_path / ".DS_Store").write_text("")
     found = collect(tmp_path, tmp_path / "unpacked")
     assert found["a"] == tmp_path / "a" and "no exercise modules" in found["b"] and len(found) == 2
+
+
+def test_the_instructors_guide_states_the_points_the_registry_holds():
+    text = " ".join((ROOT / "docs" / "INSTRUCTORS.md").read_text().split())
+    public, hidden = _points(hidden=False), _points(hidden=True)
+    assert f"{hidden:g} of the {public + hidden:g} points; the public tests are worth {public:g}" in text
+    assert f"public tests only ({public:g} points)" in text
