@@ -3,7 +3,7 @@
 # overwrite a file you have changed (it stops and lists it) unless it is given --force.
 # Fresh copy of this file (your edits are lost): python tools/make_exercises.py --force --only ex09_debugging
 # ruff: noqa: E501, F401, F841
-# fingerprint: 74e8495129bbccc4
+# fingerprint: 12a2be1d43b04f99
 """Exercise 9: debugging DDPG. Find the seven bugs in a listing that runs without errors, and fix them.
 
 The listing below looks like many DDPG tutorials: it runs, prints losses, and never learns to swing the pendulum up.
@@ -141,9 +141,11 @@ class FixedReplayBuffer:
         raise NotImplementedError("Exercise 9.2: how many transitions are stored")
 
     def add(self, obs, action, reward, next_obs, terminated) -> None:
+        """Store one transition (the arguments of the listing's add) in the next row of the ring."""
         raise NotImplementedError("Exercise 9.3: store one transition in the ring")
 
     def sample(self, batch_size: int) -> Batch:
+        """batch_size stored transitions drawn uniformly with replacement, as a Batch of float32 tensors."""
         # Hint: draw the B row numbers from {0, ..., size - 1} with self.rng exactly as in exercise 2, and your batches
         # are the reference's for the same seed.
         raise NotImplementedError("Exercise 9.4: batch_size stored transitions drawn uniformly, as a Batch of float32 tensors")
@@ -196,12 +198,14 @@ class FixedOUNoise:
         self.x = np.full(act_dim, mu, dtype=np.float64)
 
     def noise(self) -> np.ndarray:
+        """One step of the process, of length self.dt: the new state x, shape (act_dim,) (a copy)."""
         # Hint: what are the mean and the spread of the listing's random kick? What should they be (exercise 5)?
         raise NotImplementedError("Exercise 9.9: one step of the process, of size dt; return a copy of the new state")
 
     __call__ = noise
 
     def reset(self) -> None:
+        """Start again from x = mu (at every episode start)."""
         self.x = np.full(self.act_dim, self.mu, dtype=np.float64)
 
 

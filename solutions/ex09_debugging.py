@@ -146,6 +146,7 @@ class FixedReplayBuffer:
         # END SOLUTION
 
     def add(self, obs, action, reward, next_obs, terminated) -> None:
+        """Store one transition (the arguments of the listing's add) in the next row of the ring."""
         # BEGIN SOLUTION: store one transition in the ring
         i = self.index
         self.obs[i], self.actions[i], self.next_obs[i] = obs, action, next_obs
@@ -155,6 +156,7 @@ class FixedReplayBuffer:
         # END SOLUTION
 
     def sample(self, batch_size: int) -> Batch:
+        """batch_size stored transitions drawn uniformly with replacement, as a Batch of float32 tensors."""
         # Hint: draw the B row numbers from {0, ..., size - 1} with self.rng exactly as in exercise 2, and your batches
         # are the reference's for the same seed.
         # BEGIN SOLUTION: batch_size stored transitions drawn uniformly, as a Batch of float32 tensors
@@ -221,6 +223,7 @@ class FixedOUNoise:
         self.x = np.full(act_dim, mu, dtype=np.float64)
 
     def noise(self) -> np.ndarray:
+        """One step of the process, of length self.dt: the new state x, shape (act_dim,) (a copy)."""
         # Hint: what are the mean and the spread of the listing's random kick? What should they be (exercise 5)?
         # BEGIN SOLUTION: one step of the process, of size dt; return a copy of the new state
         drift = self.theta * (self.mu - self.x) * self.dt
@@ -232,6 +235,7 @@ class FixedOUNoise:
     __call__ = noise
 
     def reset(self) -> None:
+        """Start again from x = mu (at every episode start)."""
         self.x = np.full(self.act_dim, self.mu, dtype=np.float64)
 
 
