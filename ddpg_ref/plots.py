@@ -509,6 +509,7 @@ def plot_q_map(
     n: int = 101,
     max_speed: float = 8.0,
     ax: Axes | None = None,
+    label: str = "Q(s, a)",
 ) -> Axes:
     """Heat map of the critic's Q(s, a) over the pendulum's states.
 
@@ -523,6 +524,7 @@ def plot_q_map(
         n: grid points along each axis (the image is n x n).
         max_speed: the largest |θdot| shown (8 for Pendulum-v1).
         ax: Axes to draw on; a new figure when None.
+        label: the colour bar's label (what the map shows).
 
     Returns:
         The Axes; the image is `ax.images[-1]`, its array (n, n) with rows following θdot.
@@ -551,7 +553,7 @@ def plot_q_map(
 
     ax = _new_axes(ax)
     im = _heat_map(ax, values, max_speed, cmap="viridis")
-    ax.figure.colorbar(im, ax=ax, label="Q(s, a)")
+    ax.figure.colorbar(im, ax=ax, label=label)
     ax.set_title(f"critic Q(s, a), {what}")
     return ax
 
@@ -568,6 +570,7 @@ def plot_actor_map(actor, n: int = 101, max_speed: float = 8.0, ax: Axes | None 
         n: grid points along each axis (the image is n x n).
         max_speed: the largest |θdot| shown.
         ax: Axes to draw on; a new figure when None.
+        label: the colour bar's label (what the map shows).
 
     Returns:
         The Axes; the image is `ax.images[-1]`, its array (n, n) with rows following θdot.
