@@ -281,6 +281,14 @@ def number(x, what: str) -> float:
     return float(x)
 
 
+def answers(m, name: str, cases) -> list[Seen]:
+    """What the student's question function m.<name> returns for each case (a tuple of arguments), as Seens."""
+    question = getattr(m, name, None)
+    if question is None:
+        fail(f"there is no function {name}() in your {m.__name__.rsplit('.', 1)[-1]}.py")
+    return [seen(question(*case)) for case in cases]
+
+
 # ---- networks (both sides) ------------------------------------------------------------------------------------------
 
 def max_param_diff(a: nn.Module, b: nn.Module) -> float:

@@ -250,8 +250,8 @@ def _report(job: Job, tests: dict[str, GradedTest], refs: dict, outcome: _Outcom
         status, message = raw["status"], raw.get("message", "")
         same_as = ""
         if raw.get("import_failed") and status == "failed":  # one failure, one message: the first test carries it
-            same_as = import_failed.setdefault(test.exercise, test_id)
-            same_as = "" if same_as == test_id else same_as
+            first = import_failed.setdefault(test.exercise, test_id)
+            same_as = first if first != test_id else ""
         if status == "ok" and raw.get("decode_error"):
             status, message = "failed", raw["decode_error"]
         elif status == "ok":

@@ -446,7 +446,8 @@ def _squeeze(text: str) -> str:
 # The course's vocabulary (gymnasium's API, torch's) rather than an answer: lines any notebook may show.
 IDIOMS = {"withtorch.no_grad():", "ifterminatedortruncated:", "obs,_=env.reset()", "forstepinrange(steps):",
           "obs,_=env.reset(seed=seed)", "env.step(action)", "theta,theta_dot=self.state",
-          "reward(theta,theta_dot,u)", "torch.manual_seed(seed)"}  # the last: exercise 1's own function, called
+          "reward(theta,theta_dot,u)",  # exercise 1's own function, called
+          "torch.manual_seed(seed)"}
 
 
 def _code_only(path: Path) -> str:
@@ -470,9 +471,9 @@ def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT 
     """
     secrets: dict[str, str] = {}
     given = "|".join(_code_only(p) for p in sorted(exercises.glob("*.py")))
+    tool = _make_exercises_tool()
     for path in sorted(solutions.glob("*.py")):
         inside = False
-        tool = _make_exercises_tool()
         for lineno, line in enumerate(path.read_text().splitlines(), 1):
             if tool.BEGIN.match(line):
                 inside = True
@@ -483,8 +484,8 @@ def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT 
                 if code.startswith("#") or _squeeze(code) in IDIOMS:
                     continue
                 candidates = [code]
-                rhs = re.match(r"^(?:return|yield|[\w.\[\], ]+?\s*(?:[-+*/]?=))\s*(.+)$", code)
-                if rhs and "==" not in code.split(rhs.group(1))[0][-2:]:
+                rhs = re.match(r"^(?:return|yield|[\w.\[\], ]+?\s*[-+*/]?=(?!=))\s*(.+)$", code)
+                if rhs:
                     candidates.append(rhs.group(1))
                 for candidate, shortest in zip(candidates, (MIN_SECRET, MIN_RIGHT_SIDE)):
                     flat = _squeeze(candidate)

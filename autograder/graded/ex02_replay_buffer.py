@@ -346,13 +346,6 @@ class test_sample_refuses_too_few:
 
 # ---- questions -------------------------------------------------------------------------------------------------------
 
-def _answers(m, name: str, cases) -> list:
-    fn = getattr(m, name, None)
-    if fn is None:
-        C.fail(f"there is no function {name}() in your ex02_replay_buffer.py")
-    return [C.seen(fn(*case)) for case in cases]
-
-
 def _wrong(got, expected, rtol: float = 1e-6) -> list[int]:
     """Indices of the cases where got (Seen numbers) differs from expected (floats), relatively."""
     out = []
@@ -376,7 +369,7 @@ class test_question_expected_replays:
         return {}, [float(c * k * (b / c)) for c, b, k in test_question_expected_replays.CASES]
 
     def run(m, given):
-        return _answers(m, "question_expected_replays", test_question_expected_replays.CASES)
+        return C.answers(m, "question_expected_replays", test_question_expected_replays.CASES)
 
     def judge(got, given, expected):
         for i in _wrong(got, expected):
@@ -408,7 +401,7 @@ class test_question_distinct_in_batch:
         return {}, out
 
     def run(m, given):
-        return _answers(m, "question_distinct_in_batch", test_question_distinct_in_batch.CASES)
+        return C.answers(m, "question_distinct_in_batch", test_question_distinct_in_batch.CASES)
 
     def judge(got, given, expected):
         for i in _wrong(got, expected, rtol=1e-4):

@@ -360,13 +360,6 @@ class test_gradients_flow:
 
 # ---- questions -------------------------------------------------------------------------------------------------------
 
-def _answers(m, name: str, cases) -> list:
-    fn = getattr(m, name, None)
-    if fn is None:
-        C.fail(f"there is no function {name}() in your ex03_networks.py")
-    return [C.seen(fn(*case)) for case in cases]
-
-
 @graded(EX, 1, "question: how much gradient does the actor's tanh pass back at a given action?",
         hint="tanh'(x) = 1 - tanh(x)^2. The action is not tanh(x) itself: it is tanh(x) stretched and shifted onto "
              "[low, high]. Undo that map first, to find the tanh output behind the action.",
@@ -385,7 +378,7 @@ class test_question_tanh_slope:
         return {}, {"slope": slopes, "as_if_unit": as_if_unit}
 
     def run(m, given):
-        return _answers(m, "question_tanh_slope", test_question_tanh_slope.CASES)
+        return C.answers(m, "question_tanh_slope", test_question_tanh_slope.CASES)
 
     def judge(got, given, expected):
         cases = zip(test_question_tanh_slope.CASES, got, expected["slope"], expected["as_if_unit"])
@@ -419,7 +412,7 @@ class test_question_parameter_count:
         return {}, {"count": counts, "weights_only": weights_only}
 
     def run(m, given):
-        return _answers(m, "question_parameter_count", test_question_parameter_count.CASES)
+        return C.answers(m, "question_parameter_count", test_question_parameter_count.CASES)
 
     def judge(got, given, expected):
         cases = zip(test_question_parameter_count.CASES, got, expected["count"], expected["weights_only"])

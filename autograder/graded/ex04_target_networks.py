@@ -265,10 +265,6 @@ class test_make_target:
 TAUS = (0.001, 0.005, 0.05, 0.5)
 
 
-def _answers(m, name: str) -> list:
-    return [C.seen(getattr(m, name)(tau)) for tau in TAUS]
-
-
 @graded(EX, 1, "question_half_life(tau): soft updates until the target has covered half the way",
         hint="Each soft update shrinks the remaining distance to a fixed source by the same factor: the approach is "
              "geometric, not linear.",
@@ -279,7 +275,7 @@ class test_question_half_life:
         return {}, [math.log(0.5) / math.log(1 - tau) for tau in TAUS]
 
     def run(m, given):
-        return _answers(m, "question_half_life")
+        return C.answers(m, "question_half_life", [(tau,) for tau in TAUS])
 
     def judge(got, given, expected):
         for tau, mine, want in zip(TAUS, got, expected):
@@ -305,7 +301,7 @@ class test_question_lag:
         return {}, [(1 - tau) / tau for tau in TAUS]
 
     def run(m, given):
-        return _answers(m, "question_lag")
+        return C.answers(m, "question_lag", [(tau,) for tau in TAUS])
 
     def judge(got, given, expected):
         for tau, mine, want in zip(TAUS, got, expected):

@@ -364,7 +364,7 @@ class test_question_ou_variance:
         return {}, [sigma**2 / (2 * theta) for theta, sigma in test_question_ou_variance.CASES]
 
     def run(m, given):
-        return [C.seen(m.question_ou_variance(theta, sigma)) for theta, sigma in test_question_ou_variance.CASES]
+        return C.answers(m, "question_ou_variance", test_question_ou_variance.CASES)
 
     def judge(got, given, expected):
         for (theta, sigma), mine, want in zip(test_question_ou_variance.CASES, got, expected):
@@ -392,7 +392,7 @@ class test_question_ou_correlation:
         return {}, [(1 - theta * dt) ** k for theta, dt, k in test_question_ou_correlation.CASES]
 
     def run(m, given):
-        return [C.seen(m.question_ou_correlation(theta, dt, k)) for theta, dt, k in test_question_ou_correlation.CASES]
+        return C.answers(m, "question_ou_correlation", test_question_ou_correlation.CASES)
 
     def judge(got, given, expected):
         for (theta, dt, k), mine, want in zip(test_question_ou_correlation.CASES, got, expected):

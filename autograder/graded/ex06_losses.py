@@ -300,7 +300,7 @@ class test_question_effective_horizon:
         return {}, [1 / (1 - gamma) for gamma in GAMMAS]
 
     def run(m, given):
-        return [C.seen(m.question_effective_horizon(gamma)) for gamma in GAMMAS]
+        return C.answers(m, "question_effective_horizon", [(gamma,) for gamma in GAMMAS])
 
     def judge(got, given, expected):
         for gamma, mine, want in zip(GAMMAS, got, expected):
@@ -325,7 +325,7 @@ class test_question_pendulum_q_bound:
         return {}, {"bound": [largest / (1 - gamma) for gamma in GAMMAS], "largest": largest}
 
     def run(m, given):
-        return [C.seen(m.question_pendulum_q_bound(gamma)) for gamma in GAMMAS]
+        return C.answers(m, "question_pendulum_q_bound", [(gamma,) for gamma in GAMMAS])
 
     def judge(got, given, expected):
         largest = expected["largest"]

@@ -605,7 +605,7 @@ class test_question_update_count:
         return None, [max(0, s - max(ls, b, 1) + 1) for s, ls, b in QUESTION_CASES]
 
     def run(m, given):
-        return [C.seen(m.question_update_count(*case)) for case in QUESTION_CASES]
+        return C.answers(m, "question_update_count", QUESTION_CASES)
 
     def judge(got, given, expected):
         for (steps, starts, batch), mine, want in zip(QUESTION_CASES, got, expected):

@@ -467,8 +467,8 @@ class test_questions:
                       "shifts": [c * (h - lo) / 2 for c, lo, h in QUESTION_SHIFTS]}
 
     def run(m, given):
-        return {"updates": [C.seen(m.question_actor_updates(*q)) for q in QUESTION_UPDATES],
-                "shifts": [C.seen(m.question_max_target_shift(*q)) for q in QUESTION_SHIFTS]}
+        return {"updates": C.answers(m, "question_actor_updates", QUESTION_UPDATES),
+                "shifts": C.answers(m, "question_max_target_shift", QUESTION_SHIFTS)}
 
     def judge(got, given, expected):
         for (updates, delay), mine, want in zip(QUESTION_UPDATES, got["updates"], expected["updates"]):
