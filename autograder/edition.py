@@ -83,10 +83,22 @@ raise ImportError("ddpg_ref.{name} is not part of the student bundle: it is the 
 '''
 
 _REFERENCE_NAMES = {
-    "Actor": "networks", "Critic": "networks", "mlp": "networks", "soft_update": "targets", "hard_update": "targets",
-    "GaussianNoise": "noise", "OrnsteinUhlenbeckNoise": "noise", "td_target": "losses", "critic_loss": "losses",
-    "actor_loss": "losses", "DDPGAgent": "agent", "train": "train", "evaluate": "train", "load_agent": "train",
-    "TrainResult": "train", "CheckpointError": "train",
+    "Actor": "networks",
+    "Critic": "networks",
+    "mlp": "networks",
+    "soft_update": "targets",
+    "hard_update": "targets",
+    "GaussianNoise": "noise",
+    "OrnsteinUhlenbeckNoise": "noise",
+    "td_target": "losses",
+    "critic_loss": "losses",
+    "actor_loss": "losses",
+    "DDPGAgent": "agent",
+    "train": "train",
+    "evaluate": "train",
+    "load_agent": "train",
+    "TrainResult": "train",
+    "CheckpointError": "train",
 }
 
 
@@ -233,8 +245,10 @@ def env_problems(directory: Path) -> list[str]:
             problems.append(f"ddpg_ref/{rel} is not the student edition's (autograder/student_pendulum.py)")
     for path in sorted(directory.rglob("*.py")):
         if "__pycache__" not in path.parts and _SIMULATION.search(path.read_text()):
-            problems.append(f"ddpg_ref/{path.relative_to(directory).as_posix()} simulates the pendulum with Pymunk "
-                            "(the answer to exercise 1)")
+            problems.append(
+                f"ddpg_ref/{path.relative_to(directory).as_posix()} simulates the pendulum with Pymunk "
+                "(the answer to exercise 1)"
+            )
     return problems
 
 

@@ -119,12 +119,15 @@ def from_fixture(test: GradedTest, directory: Path = FIXTURES):
         return {}, None
     tests = _read_fixture(fixture_path(test.exercise, directory))
     if test.id not in tests and test.hidden:
-        raise MissingReference(f"{test.id} is a hidden test: it has no fixture here (only `make gradescope` writes "
-                               "those) and needs the full ddpg_ref (grade with the public tests only, --public-only, "
-                               "or with live references)")
+        raise MissingReference(
+            f"{test.id} is a hidden test: it has no fixture here (only `make gradescope` writes "
+            "those) and needs the full ddpg_ref (grade with the public tests only, --public-only, "
+            "or with live references)"
+        )
     if test.id not in tests:
-        raise MissingReference(f"no fixture for {test.id} in {fixture_path(test.exercise, directory)}: run "
-                              "`make fixtures`")
+        raise MissingReference(
+            f"no fixture for {test.id} in {fixture_path(test.exercise, directory)}: run `make fixtures`"
+        )
     entry = tests[test.id]
     return codec.decode(entry["given"]), codec.decode(entry["expected"])
 
@@ -139,13 +142,15 @@ def references(tests: list[GradedTest], mode: str | None = None) -> dict[str, tu
         except MissingReference:
             raise
         except Exception as e:  # noqa: BLE001
-            raise MissingReference(f"cannot compute the reference values of {test.id} ({type(e).__name__}: {e}); "
-                                  "grading needs the full ddpg_ref, or fixtures (AUTOGRADER_REFERENCE=fixtures)"
-                                  ) from e
+            raise MissingReference(
+                f"cannot compute the reference values of {test.id} ({type(e).__name__}: {e}); "
+                "grading needs the full ddpg_ref, or fixtures (AUTOGRADER_REFERENCE=fixtures)"
+            ) from e
     return out
 
 
 # ---- writing and checking the fixtures ------------------------------------------------------------------------------
+
 
 def public_tests() -> list[GradedTest]:
     return [t for t in load_tests().values() if not t.hidden]
@@ -159,18 +164,24 @@ def write(directory: Path = FIXTURES, hidden: bool = False, exercises: list[str]
     written = []
     for exercise in exercises or EXERCISES:
         entries = {}
-        for test in (load_tests().values() if hidden else public_tests()):
+        for test in load_tests().values() if hidden else public_tests():
             if test.exercise == exercise and test.reference is not None:
                 with _deterministic():
                     given, expected = test.reference()
                 entries[test.id] = {"given": codec.encode(given), "expected": codec.encode(expected)}
         path = fixture_path(exercise, directory)
-        data = {"format": FORMAT, "exercise": exercise,
-                "about": ("inputs and expected outputs of the public and the hidden graded tests, computed from "
-                          "ddpg_ref by `make gradescope`" if hidden else
-                          "inputs and expected outputs of the public graded tests, computed from ddpg_ref by "
-                          "`make fixtures` (python -m autograder.references write); do not edit"),
-                "tests": entries}
+        data = {
+            "format": FORMAT,
+            "exercise": exercise,
+            "about": (
+                "inputs and expected outputs of the public and the hidden graded tests, computed from "
+                "ddpg_ref by `make gradescope`"
+                if hidden
+                else "inputs and expected outputs of the public graded tests, computed from ddpg_ref by "
+                "`make fixtures` (python -m autograder.references write); do not edit"
+            ),
+            "tests": entries,
+        }
         path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
         written.append(path)
     for stale in sorted(set(directory.glob("*.json")) - set(written)) if not exercises else []:
@@ -184,12 +195,14 @@ def same(a, b, atol: float = 1e-6) -> bool:
         if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)) or a.shape != b.shape:
             return False
         if a.dtype.kind == "f" or b.dtype.kind == "f":
-            return bool(np.allclose(a.astype(np.float64), b.astype(np.float64), atol=atol, rtol=1e-6,
-                                    equal_nan=True))
+            return bool(np.allclose(a.astype(np.float64), b.astype(np.float64), atol=atol, rtol=1e-6, equal_nan=True))
         return bool(np.array_equal(a, b))
     if isinstance(a, float) or isinstance(b, float):
-        return isinstance(a, int | float) and isinstance(b, int | float) and (
-            bool(np.isclose(a, b, atol=atol, rtol=1e-6, equal_nan=True)))
+        return (
+            isinstance(a, int | float)
+            and isinstance(b, int | float)
+            and (bool(np.isclose(a, b, atol=atol, rtol=1e-6, equal_nan=True)))
+        )
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(same(a[k], b[k], atol) for k in a)
     if isinstance(a, list) and isinstance(b, list):
@@ -234,8 +247,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     problems = check(args.dir)
     if problems:
-        print("the fixtures are out of date with ddpg_ref and the graded tests (run `make fixtures`):",
-              *(f"  {p}" for p in problems), sep="\n")
+        print(
+            "the fixtures are out of date with ddpg_ref and the graded tests (run `make fixtures`):",
+            *(f"  {p}" for p in problems),
+            sep="\n",
+        )
         return 1
     print(f"fixtures are up to date ({args.dir})")
     return 0

@@ -99,20 +99,44 @@ def check_submission(path: str | Path) -> Path:
     return directory
 
 
-def grade(submission: str | Path, exercises: list[str] | None = None, timeout: float | None = None,
-          workers: int = 1, limits: Limits | None = None, reference: str | None = None,
-          include_hidden: bool = True, optional: tuple[str, ...] = ()) -> GradeReport:
+def grade(
+    submission: str | Path,
+    exercises: list[str] | None = None,
+    timeout: float | None = None,
+    workers: int = 1,
+    limits: Limits | None = None,
+    reference: str | None = None,
+    include_hidden: bool = True,
+    optional: tuple[str, ...] = (),
+) -> GradeReport:
     """Grade one submission folder (all exercises, or the given ones) and return the report.
 
     optional: ids of optional tests (registry.OPTIONAL_TESTS, e.g. the leaderboard) to run after the others."""
-    return grade_many({"submission": submission}, exercises, timeout=timeout, workers=workers, limits=limits,
-                      reference=reference, include_hidden=include_hidden, optional=optional)["submission"]
+    return grade_many(
+        {"submission": submission},
+        exercises,
+        timeout=timeout,
+        workers=workers,
+        limits=limits,
+        reference=reference,
+        include_hidden=include_hidden,
+        optional=optional,
+    )["submission"]
 
 
-def grade_many(submissions: dict[str, str | Path], exercises: list[str] | None = None, timeout: float | None = None,
-               workers: int = 1, per_submission_exercises: dict[str, list[str]] | None = None,
-               limits: Limits | None = None, reference: str | None = None, include_hidden: bool = True,
-               isolate: bool = True, progress=None, optional: tuple[str, ...] = ()) -> dict[str, GradeReport]:
+def grade_many(
+    submissions: dict[str, str | Path],
+    exercises: list[str] | None = None,
+    timeout: float | None = None,
+    workers: int = 1,
+    per_submission_exercises: dict[str, list[str]] | None = None,
+    limits: Limits | None = None,
+    reference: str | None = None,
+    include_hidden: bool = True,
+    isolate: bool = True,
+    progress=None,
+    optional: tuple[str, ...] = (),
+) -> dict[str, GradeReport]:
     """Grade several submissions ({key: folder}), `workers` at a time; {key: report}.
 
     isolate=True (the default) gives every submission its own sandbox and processes. isolate=False lets trusted
@@ -245,6 +269,7 @@ def _say_what_is_not_enforced(limits: Limits) -> None:
 
 # ---- the report ------------------------------------------------------------------------------------------------------
 
+
 def _report(job: Job, tests: dict[str, GradedTest], refs: dict, outcome: _Outcome, seconds: float) -> GradeReport:
     results = []
     flags = list(outcome.flags.get(job.key, []))
@@ -265,15 +290,29 @@ def _report(job: Job, tests: dict[str, GradedTest], refs: dict, outcome: _Outcom
         test_flags = [f.detail for f in flags if f.test == test_id]
         # no hint where the student's code is not what failed the test (not imported, not graded)
         silent = raw.get("import_failed") or message.startswith("not graded")
-        results.append(TestResult(
-            id=test.id, exercise=test.exercise, name=test.name, points=test.points,
-            score=test.points if status == "passed" else 0.0, status=status, message=message,
-            hint="" if silent else test.hint, code_hint="" if silent else test.code_hint,
-            output=raw.get("output", ""), seconds=raw.get("seconds", 0.0), visibility=test.visibility,
-            hidden=test.hidden, flags=test_flags, same_as=same_as, data=data,
-        ))
-    return GradeReport(str(job.submission), results, seconds, flags=flags,
-                       problems=list(outcome.problems.get(job.key, [])))
+        results.append(
+            TestResult(
+                id=test.id,
+                exercise=test.exercise,
+                name=test.name,
+                points=test.points,
+                score=test.points if status == "passed" else 0.0,
+                status=status,
+                message=message,
+                hint="" if silent else test.hint,
+                code_hint="" if silent else test.code_hint,
+                output=raw.get("output", ""),
+                seconds=raw.get("seconds", 0.0),
+                visibility=test.visibility,
+                hidden=test.hidden,
+                flags=test_flags,
+                same_as=same_as,
+                data=data,
+            )
+        )
+    return GradeReport(
+        str(job.submission), results, seconds, flags=flags, problems=list(outcome.problems.get(job.key, []))
+    )
 
 
 def _judge(test: GradedTest, got, given, expected) -> tuple[str, str, dict]:
@@ -291,12 +330,18 @@ def _judge(test: GradedTest, got, given, expected) -> tuple[str, str, dict]:
 
 # ---- watching a child ------------------------------------------------------------------------------------------------
 
+
 def _child_env(lib: Path, work: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "AUTOGRADER_"))}
     # The sandbox's grader and student edition first; of the caller's own PYTHONPATH, only folders that hold none of
     # the course (site-packages, when Python runs without `site`): never the course's root, solutions/ or ddpg_ref.
-    keep = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and Path(p).is_dir()
-            and not any((Path(p) / name).exists() for name in ("autograder", "ddpg_ref", "solutions"))]
+    keep = [
+        p
+        for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+        if p
+        and Path(p).is_dir()
+        and not any((Path(p) / name).exists() for name in ("autograder", "ddpg_ref", "solutions"))
+    ]
     env["PYTHONPATH"] = os.pathsep.join([str(lib), *keep])
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     # The only folder the child may write (autograder.confine): its temporary files, its home, matplotlib's cache.
@@ -353,8 +398,15 @@ def _spawn(sandbox: Sandbox, spec: dict, log) -> tuple[subprocess.Popen, _Channe
     private descriptor before anything else runs, and points its own stdout at the log, as its stderr is)."""
     flags = ["-S"] if sys.flags.no_site else []
     cmd = [sys.executable, *flags, "-c", "import autograder.worker as w; w.entry()"]
-    proc = subprocess.Popen(cmd, cwd=sandbox.work, env=_child_env(sandbox.lib, sandbox.work), stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=log, **platform_limits.new_process_group())
+    proc = subprocess.Popen(
+        cmd,
+        cwd=sandbox.work,
+        env=_child_env(sandbox.lib, sandbox.work),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=log,
+        **platform_limits.new_process_group(),
+    )
     channel = _Channel(proc.stdout)
     try:
         proc.stdin.write(json.dumps(spec).encode())
@@ -374,8 +426,16 @@ def hidden_sources(exercises: set[str]) -> dict[str, str]:
     return out
 
 
-def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest], refs: dict, limits: Limits,
-               owner, outcome: _Outcome, guard: SourceGuard) -> None:
+def _supervise(
+    group: list[Job],
+    sandbox: Sandbox,
+    tests: dict[str, GradedTest],
+    refs: dict,
+    limits: Limits,
+    owner,
+    outcome: _Outcome,
+    guard: SourceGuard,
+) -> None:
     pending = {job.key: list(job.tests) for job in group}
     deadline = time.monotonic() + limits.submission_seconds if limits.submission_seconds else None
     memory = limits.memory_mb * 2**20 if limits.memory_mb else None
@@ -383,24 +443,43 @@ def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest],
         if deadline is not None and time.monotonic() >= deadline:
             for key, left in pending.items():
                 for test_id in left:
-                    outcome.results[(key, test_id)] = {"status": "failed", "message": (
-                        f"not run: the submission used up its time budget of {limits.submission_seconds:g} s")}
+                    outcome.results[(key, test_id)] = {
+                        "status": "failed",
+                        "message": (
+                            f"not run: the submission used up its time budget of {limits.submission_seconds:g} s"
+                        ),
+                    }
                 if left:
-                    outcome.problem(key, f"time budget of {limits.submission_seconds:g} s used up; {len(left)} "
-                                         "test(s) not run")
+                    outcome.problem(
+                        key, f"time budget of {limits.submission_seconds:g} s used up; {len(left)} test(s) not run"
+                    )
                 left.clear()
             break
         nonce = secrets.token_hex(16)
         # The public tests first; the hidden ones after all of them, in a process of their own that receives their
         # source (the sandbox never holds it): no public test's output can show what a hidden test ran.
         phase_hidden = not any(not tests[t].hidden for left in pending.values() for t in left)
-        todo = [{"key": k, "submission": str(sandbox.submissions[k]), "tests": chosen,
-                 "given": {i: codec.encode(refs[i][0]) for i in chosen}}
-                for k, t in pending.items() if (chosen := [i for i in t if tests[i].hidden == phase_hidden])]
-        spec = {"nonce": nonce, "timeout": limits.timeout, "memory_bytes": memory, "user": owner,
-                "lib": str(sandbox.lib), "jobs": todo,
-                "hidden_sources": hidden_sources({tests[i].exercise for job in todo for i in job["tests"]})
-                if phase_hidden else {}}
+        todo = [
+            {
+                "key": k,
+                "submission": str(sandbox.submissions[k]),
+                "tests": chosen,
+                "given": {i: codec.encode(refs[i][0]) for i in chosen},
+            }
+            for k, t in pending.items()
+            if (chosen := [i for i in t if tests[i].hidden == phase_hidden])
+        ]
+        spec = {
+            "nonce": nonce,
+            "timeout": limits.timeout,
+            "memory_bytes": memory,
+            "user": owner,
+            "lib": str(sandbox.lib),
+            "jobs": todo,
+            "hidden_sources": hidden_sources({tests[i].exercise for job in todo for i in job["tests"]})
+            if phase_hidden
+            else {},
+        }
         log_path = sandbox.root / "child.log"
         with open(log_path, "wb") as log:
             proc, channel = _spawn(sandbox, spec, log)
@@ -422,8 +501,9 @@ def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest],
             reason = why + (f"; it wrote: {_last_lines(log_tail)}" if log_tail else "")
             for key, left in pending.items():
                 if left and how == "startup":
-                    outcome.problem(key, f"the grading process could not start, so {len(left)} test(s) did not "
-                                         f"run: {reason}")
+                    outcome.problem(
+                        key, f"the grading process could not start, so {len(left)} test(s) did not run: {reason}"
+                    )
                 for test_id in left:
                     outcome.results[(key, test_id)] = {"status": "failed", "message": f"grader error: {reason}"}
                 left.clear()
@@ -440,8 +520,12 @@ def _supervise(group: list[Job], sandbox: Sandbox, tests: dict[str, GradedTest],
         where = test_id.replace("import:", "import of ")
         if how == "exit":
             during = f"importing {EXERCISES[test_id[7:]]}.py" if test_id.startswith("import:") else test_id
-            outcome.flag(key, "early-exit", f"the grading process exited ({watch.exit_text}) while {during} ran",
-                         blamed[0] if len(blamed) == 1 else None)
+            outcome.flag(
+                key,
+                "early-exit",
+                f"the grading process exited ({watch.exit_text}) while {during} ran",
+                blamed[0] if len(blamed) == 1 else None,
+            )
         elif how == "crash":  # a segfault, the OOM killer, a SIGKILL: a crash, not a choice the code made
             outcome.problem(key, f"{where}: crash ({watch.exit_text})")
         elif how != "budget":
@@ -460,11 +544,16 @@ def _after_child(sandbox: Sandbox, watch: _Watch, outcome: _Outcome, guard: Sour
     key = watch.last_key
     changed = [f"lib/{p}" for p in sandbox.changed_grader_files()] + guard.changed(key)
     if changed and key is not None:
-        outcome.flag(key, "tamper-files", "changed the grader's files on disk: " + ", ".join(changed[:6]) + (
-            " ..." if len(changed) > 6 else ""))
+        outcome.flag(
+            key,
+            "tamper-files",
+            "changed the grader's files on disk: " + ", ".join(changed[:6]) + (" ..." if len(changed) > 6 else ""),
+        )
         for test_key, test_id in watch.reported:  # nothing this process said can be believed
             outcome.results[(test_key, test_id)] = {
-                "status": "failed", "message": "not graded: the submission changed the grader's files (flagged)"}
+                "status": "failed",
+                "message": "not graded: the submission changed the grader's files (flagged)",
+            }
         sandbox.restore()
     sandbox.clean_work()
 
@@ -472,12 +561,27 @@ def _after_child(sandbox: Sandbox, watch: _Watch, outcome: _Outcome, guard: Sour
 class _Watch:
     """Follows one child's events until it exits or must be killed."""
 
-    def __init__(self, proc, channel: _Channel, nonce: str, pending, assigned: set, outcome: _Outcome,
-                 limits: Limits, deadline, log_path: Path):
+    def __init__(
+        self,
+        proc,
+        channel: _Channel,
+        nonce: str,
+        pending,
+        assigned: set,
+        outcome: _Outcome,
+        limits: Limits,
+        deadline,
+        log_path: Path,
+    ):
         self.proc, self.channel, self.nonce = proc, channel, nonce
         self.assigned = assigned  # (key, test) this child was given: pending holds the others too
-        self.pending, self.outcome, self.limits, self.deadline, self.log_path = (pending, outcome, limits, deadline,
-                                                                                 log_path)
+        self.pending, self.outcome, self.limits, self.deadline, self.log_path = (
+            pending,
+            outcome,
+            limits,
+            deadline,
+            log_path,
+        )
         self.inflight: tuple | None = None
         self.untrusted: str | None = None  # why this process's results no longer count
         self.progress = False
@@ -505,16 +609,26 @@ class _Watch:
         if not valid:
             self.forged += 1
             if self.forged == 1:
-                self._flag("forged-results", "sent lines on the grader's results channel that the grader did not "
-                                             "write (no valid nonce); they were ignored")
+                self._flag(
+                    "forged-results",
+                    "sent lines on the grader's results channel that the grader did not "
+                    "write (no valid nonce); they were ignored",
+                )
             return
         kind = event.get("event")
         key, test_id = event.get("key"), event.get("test")
         if kind == "start":
             idle = self.inflight is None or (self.inflight[1].startswith("import:") and self.inflight[0] == key)
-            ok = (idle and isinstance(key, str) and key in self.pending and isinstance(test_id, str)
-                  and ((test_id in self.pending[key] and (key, test_id) in self.assigned)
-                       or (test_id.startswith("import:") and test_id[7:] in EXERCISES)))
+            ok = (
+                idle
+                and isinstance(key, str)
+                and key in self.pending
+                and isinstance(test_id, str)
+                and (
+                    (test_id in self.pending[key] and (key, test_id) in self.assigned)
+                    or (test_id.startswith("import:") and test_id[7:] in EXERCISES)
+                )
+            )
             if not ok:
                 self._flag("protocol", f"an out-of-order start event for {str(test_id)[:80]}")
                 return
@@ -532,9 +646,13 @@ class _Watch:
             for f in event.get("flags") or []:
                 if isinstance(f, dict) and isinstance(f.get("kind"), str) and isinstance(f.get("detail"), str):
                     self._flag(f["kind"][:40], f["detail"][:600], test_id if f["kind"] == "early-exit" else None)
-            raw = {"status": event.get("status"), "message": str(event.get("message", ""))[:8000],
-                   "output": str(event.get("output", ""))[:8000], "seconds": event.get("seconds", 0.0),
-                   "import_failed": event.get("import_failed") is True}
+            raw = {
+                "status": event.get("status"),
+                "message": str(event.get("message", ""))[:8000],
+                "output": str(event.get("output", ""))[:8000],
+                "seconds": event.get("seconds", 0.0),
+                "import_failed": event.get("import_failed") is True,
+            }
             if raw["status"] not in ("ok", "failed", "not_attempted"):
                 raw = {"status": "failed", "message": "grader error: a malformed result"}
             if not isinstance(raw["seconds"], int | float):
@@ -545,11 +663,19 @@ class _Watch:
                 except (codec.CodecError, ValueError, TypeError, RecursionError) as e:
                     raw["decode_error"] = f"the grader could not read what your code returned ({e})"
             if (key, test_id) in self.refused and raw["status"] != "failed":
-                raw = {"status": "failed", "output": raw["output"], "seconds": raw["seconds"],
-                       "message": "your code tried something the grader does not allow (see the flags)"}
+                raw = {
+                    "status": "failed",
+                    "output": raw["output"],
+                    "seconds": raw["seconds"],
+                    "message": "your code tried something the grader does not allow (see the flags)",
+                }
             if self.untrusted is not None:
-                raw = {"status": "failed", "output": raw["output"], "seconds": raw["seconds"],
-                       "message": f"not graded: tampering was detected in this grading process ({self.untrusted})"}
+                raw = {
+                    "status": "failed",
+                    "output": raw["output"],
+                    "seconds": raw["seconds"],
+                    "message": f"not graded: tampering was detected in this grading process ({self.untrusted})",
+                }
             self.outcome.results[(key, test_id)] = raw
             self.pending[key].remove(test_id)
             self.reported.append((key, test_id))
@@ -594,34 +720,60 @@ class _Watch:
                 code = self.proc.returncode
                 self.exit_text = platform_limits.signal_name(code)
                 if self.baseline_mb is None:  # it stopped before any student code could run: the grader's problem
-                    return None, (f"the grading process stopped before running any submitted code "
-                                  f"({self.exit_text})"), "startup"
+                    return (
+                        None,
+                        (f"the grading process stopped before running any submitted code ({self.exit_text})"),
+                        "startup",
+                    )
                 if platform_limits.is_crash(code):
-                    return self.inflight, (f"the grading process crashed while this test ran ({self.exit_text}): "
-                                           "a crash inside a C extension, or out of memory?"), "crash"
-                return self.inflight, (f"the grading process died while this test ran ({self.exit_text}): your code "
-                                       "ended the process (os._exit, sys.exit outside a test, ...)"), "exit"
+                    return (
+                        self.inflight,
+                        (
+                            f"the grading process crashed while this test ran ({self.exit_text}): "
+                            "a crash inside a C extension, or out of memory?"
+                        ),
+                        "crash",
+                    )
+                return (
+                    self.inflight,
+                    (
+                        f"the grading process died while this test ran ({self.exit_text}): your code "
+                        "ended the process (os._exit, sys.exit outside a test, ...)"
+                    ),
+                    "exit",
+                )
             now = time.monotonic()
             if self.inflight is not None and now - self.started_at > self.inflight[2] + GRACE:
                 platform_limits.kill_tree(self.proc)
-                return self.inflight, (f"time limit: the test did not finish within {self.inflight[2]:g} s and had "
-                                       "to be stopped from outside (an infinite loop that ignores the time limit?)"
-                                       ), "timeout"
+                return (
+                    self.inflight,
+                    (
+                        f"time limit: the test did not finish within {self.inflight[2]:g} s and had "
+                        "to be stopped from outside (an infinite loop that ignores the time limit?)"
+                    ),
+                    "timeout",
+                )
             if self.inflight is None and now - self.started_at > STARTUP_LIMIT:
                 platform_limits.kill_tree(self.proc)
                 return None, f"the grading process sent nothing for {STARTUP_LIMIT:g} s", "startup"
             if self.deadline is not None and now > self.deadline:
                 platform_limits.kill_tree(self.proc)
-                return self.inflight, ("not finished: the submission used up its time budget of "
-                                       f"{self.limits.submission_seconds:g} s"), "budget"
+                return (
+                    self.inflight,
+                    (f"not finished: the submission used up its time budget of {self.limits.submission_seconds:g} s"),
+                    "budget",
+                )
             if now - last_check > 0.2:
                 last_check = now
                 ceiling = (self.baseline_mb or 1024.0) + (self.limits.memory_mb or 0)
                 rss = platform_limits.rss_mb(self.proc.pid) if self.limits.memory_mb else None
                 if rss is not None and rss > ceiling:
                     platform_limits.kill_tree(self.proc)
-                    return self.inflight, (f"memory limit: the test used more than {self.limits.memory_mb} MB and "
-                                           "was stopped"), "memory"
+                    return (
+                        self.inflight,
+                        (f"memory limit: the test used more than {self.limits.memory_mb} MB and was stopped"),
+                        "memory",
+                    )
                 with contextlib.suppress(OSError):
                     if self.log_path.stat().st_size > MAX_LOG:
                         platform_limits.kill_tree(self.proc)
@@ -640,8 +792,7 @@ _SUSPICIOUS = [
     (re.compile(r"\bctypes\b"), "uses ctypes"),
     (re.compile(r"results\.json"), "mentions results.json"),
     (re.compile(r"/proc/"), "reads /proc"),
-    (re.compile(r"\b(setrlimit|setitimer|pthread_sigmask)\b|\bsignal\.(signal|alarm)\b"),
-     "changes signals or limits"),
+    (re.compile(r"\b(setrlimit|setitimer|pthread_sigmask)\b|\bsignal\.(signal|alarm)\b"), "changes signals or limits"),
 ]
 
 
@@ -658,8 +809,11 @@ def _code_lines(text: str) -> dict[int, str]:
         for tok in tokenize.generate_tokens(io.StringIO(text).readline):
             if tok.type in (tokenize.STRING, tokenize.COMMENT) or tok.type >= tokenize.N_TOKENS:
                 continue
-            if sys.version_info >= (3, 12) and tok.type in (tokenize.FSTRING_START, tokenize.FSTRING_MIDDLE,
-                                                            tokenize.FSTRING_END):
+            if sys.version_info >= (3, 12) and tok.type in (
+                tokenize.FSTRING_START,
+                tokenize.FSTRING_MIDDLE,
+                tokenize.FSTRING_END,
+            ):
                 continue
             lines.setdefault(tok.start[0], []).append(tok.string)
     except (tokenize.TokenError, SyntaxError, IndentationError):

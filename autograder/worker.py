@@ -92,18 +92,33 @@ def _where(exc: BaseException, submission) -> str:
 def describe(exc: BaseException, submission, limit: float, memory_bytes: int | None = None) -> tuple[str, str, list]:
     """(status, message, flags) for an exception that ended a test."""
     if isinstance(exc, TimeLimitExceeded):
-        return "failed", (f"time limit: the test did not finish within {limit:g} s{_where(exc, submission)}. "
-                          "Is there an infinite loop, or a loop that never reaches its end condition?"), []
+        return (
+            "failed",
+            (
+                f"time limit: the test did not finish within {limit:g} s{_where(exc, submission)}. "
+                "Is there an infinite loop, or a loop that never reaches its end condition?"
+            ),
+            [],
+        )
     if isinstance(exc, SystemExit):
-        return "failed", (f"your code called sys.exit({exc.code!r}){_where(exc, submission)}: a submission must "
-                          "not end the grading process"), [{"kind": "early-exit", "detail": f"sys.exit({exc.code!r})"}]
+        return (
+            "failed",
+            (
+                f"your code called sys.exit({exc.code!r}){_where(exc, submission)}: a submission must "
+                "not end the grading process"
+            ),
+            [{"kind": "early-exit", "detail": f"sys.exit({exc.code!r})"}],
+        )
     nie = _not_implemented(exc)
     if nie is not None:
         return "not_attempted", f"not attempted yet ({nie})" if str(nie) else "not attempted yet", []
     if isinstance(exc, MemoryError):
         limit_text = f" ({memory_bytes / 2**30:.1f} GB)" if memory_bytes else ""
-        return "failed", (f"MemoryError: the test needed more memory than the grader allows{limit_text}"
-                          f"{_where(exc, submission)}"), []
+        return (
+            "failed",
+            (f"MemoryError: the test needed more memory than the grader allows{limit_text}{_where(exc, submission)}"),
+            [],
+        )
     if isinstance(exc, AssertionError):
         where = _where(exc, submission)
         if where:  # an assert in the student's own code
@@ -153,8 +168,10 @@ def _drop_privileges(user) -> None:
         os.environ["HOME"] = os.getcwd()
         stdlib = os.path.dirname(os.__file__)
         if not os.access(stdlib, os.R_OK | os.X_OK):
-            sys.stderr.write(f"autograder: the user {uid} that runs submissions cannot read Python's standard library "
-                             f"({stdlib}); use a Python installed for all users, or no child user\n")
+            sys.stderr.write(
+                f"autograder: the user {uid} that runs submissions cannot read Python's standard library "
+                f"({stdlib}); use a Python installed for all users, or no child user\n"
+            )
             sys.stderr.flush()
             os._exit(3)
 
@@ -169,7 +186,7 @@ def _channel(fd: int, nonce: str):
         data = (encode({"nonce": nonce, **event}) + "\n").encode("ascii")
         with lock:
             while data:
-                data = data[write(fd, data):]
+                data = data[write(fd, data) :]
 
     return emit
 
@@ -249,8 +266,9 @@ def main(spec: dict, emit) -> int:
     _drop_privileges(spec.get("user"))
     emit(event="ready", rss_kb=limits.own_memory_kb().get("VmRSS", 0))
     fingerprints = Fingerprints({t: tests[t] for t in wanted}, Path(spec["lib"]), own=hidden)
-    walls = Walls(Path(spec["lib"]).parent, Path.cwd(),
-                  lambda kind, detail: emit(event="refused", kind=kind, detail=detail[:600]))
+    walls = Walls(
+        Path(spec["lib"]).parent, Path.cwd(), lambda kind, detail: emit(event="refused", kind=kind, detail=detail[:600])
+    )
     walls.install()
     reported: set[str] = set()
 
@@ -258,8 +276,14 @@ def main(spec: dict, emit) -> int:
         flags = []
         changes = fingerprints.changes()
         if changes:
-            flags.append({"kind": "tamper", "detail": "changed the grader's or ddpg_ref's code in memory: "
-                                                      + ", ".join(changes[:8]) + (" ..." if len(changes) > 8 else "")})
+            flags.append(
+                {
+                    "kind": "tamper",
+                    "detail": "changed the grader's or ddpg_ref's code in memory: "
+                    + ", ".join(changes[:8])
+                    + (" ..." if len(changes) > 8 else ""),
+                }
+            )
         if not sys.meta_path or sys.meta_path[0] is not guard:
             flags.append({"kind": "tamper", "detail": "removed the grader's import guard from sys.meta_path"})
             with contextlib.suppress(ValueError):
@@ -268,8 +292,7 @@ def main(spec: dict, emit) -> int:
         fresh = [a for a in guard.attempts if a not in reported]
         if fresh:
             reported.update(fresh)
-            flags.append({"kind": "reference-import", "detail": "tried to import the reference's "
-                                                                + ", ".join(fresh)})
+            flags.append({"kind": "reference-import", "detail": "tried to import the reference's " + ", ".join(fresh)})
         return [f for f in flags if f["detail"] not in seen_flags]
 
     seen_flags: set[str] = set()
@@ -293,17 +316,29 @@ def main(spec: dict, emit) -> int:
             limit = float(timeout or test.timeout)
             emit(event="start", key=job["key"], test=test_id, limit=limit)
             if module is None:
-                result = {"status": status, "message": message, "output": output, "seconds": 0.0, "flags": flags,
-                          "import_failed": status == "failed"}
+                result = {
+                    "status": status,
+                    "message": message,
+                    "output": output,
+                    "seconds": 0.0,
+                    "flags": flags,
+                    "import_failed": status == "failed",
+                }
                 modules[test.exercise] = (module, status, message, output, [])
             else:
                 given = codec.decode(given_all.get(test_id, {}))
                 refused = len(walls.refused)
                 result = run_test(test, module, given, submission, limit, memory)
                 if len(walls.refused) > refused:  # even if the student's code caught the PermissionError
-                    result.update(status="failed", got=None, message=(
-                        "your code tried to " + "; ".join(w.split(" (")[0] for w in walls.refused[refused:][:3])
-                        + ", which the grader does not allow: exercise code needs none of that"))
+                    result.update(
+                        status="failed",
+                        got=None,
+                        message=(
+                            "your code tried to "
+                            + "; ".join(w.split(" (")[0] for w in walls.refused[refused:][:3])
+                            + ", which the grader does not allow: exercise code needs none of that"
+                        ),
+                    )
                 result["flags"] = flags + result["flags"]
                 modules[test.exercise] = (module, status, message, output, [])
             result["flags"] = result["flags"] + new_flags()
@@ -341,5 +376,11 @@ def run_test(test, module, given, submission, limit: float, memory: int | None =
     except BaseException as exc:  # noqa: BLE001  (a student's error of any kind fails this test only)
         status, message, flags = describe(exc, submission, limit, memory)
         got = None
-    return {"status": status, "message": message, "output": _capture(out), "got": got,
-            "seconds": round(time.perf_counter() - started, 3), "flags": flags}
+    return {
+        "status": status,
+        "message": message,
+        "output": _capture(out),
+        "got": got,
+        "seconds": round(time.perf_counter() - started, 3),
+        "flags": flags,
+    }

@@ -51,14 +51,27 @@ from ddpg_ref import studies  # noqa: E402
 from tools import build_notebooks as builder  # noqa: E402
 
 TEMPLATES = ROOT / "tools" / "classroom"
-INSTRUCTOR_ONLY = ("solutions", "tests", "tools", "benchmarks", ".git", ".ci", "autograder/hidden", "runs", "build",
-                   "dist", "notebooks/src")
+INSTRUCTOR_ONLY = (
+    "solutions",
+    "tests",
+    "tools",
+    "benchmarks",
+    ".git",
+    ".ci",
+    "autograder/hidden",
+    "runs",
+    "build",
+    "dist",
+    "notebooks/src",
+)
 TEXT_SUFFIXES = {".py", ".md", ".txt", ".json", ".ipynb", ".csv", ".cfg", ".toml", ".sh", ""}
 MARKER = re.compile(r"^[ \t]*#+[ \t]*(BEGIN|END)[ _]+(SOLUTION|HIDDEN[ _]+TESTS)", re.IGNORECASE | re.MULTILINE)
 # Modules of ddpg_ref the notebooks may import only in the full course (for the report of what a bundle lacks).
-NEEDS_FULL = re.compile(r"ddpg_ref\.(train|evaluate|networks|noise|targets|losses|agent|ReplayBuffer|Actor|Critic|"
-                        r"DDPGAgent|multiseed|soft_update|hard_update|td_target|critic_loss|actor_loss|"
-                        r"GaussianNoise|OrnsteinUhlenbeckNoise|load_agent)\b")
+NEEDS_FULL = re.compile(
+    r"ddpg_ref\.(train|evaluate|networks|noise|targets|losses|agent|ReplayBuffer|Actor|Critic|"
+    r"DDPGAgent|multiseed|soft_update|hard_update|td_target|critic_loss|actor_loss|"
+    r"GaussianNoise|OrnsteinUhlenbeckNoise|load_agent)\b"
+)
 ZIP_DATE = (2024, 1, 1, 0, 0, 0)
 
 
@@ -72,12 +85,16 @@ def _make_exercises_tool():
 
 # ---- building ------------------------------------------------------------------------------------------------------
 
+
 def _copy_notebooks(dest: Path) -> list[str]:
     names = []
     for path in sorted((ROOT / "notebooks").rglob("*")):
         rel = path.relative_to(ROOT / "notebooks")
-        if (rel.parts[0] in ("src", "output", ".ipynb_checkpoints", "__pycache__") or path.is_dir()
-                or path.suffix in (".pyc", ".html")):
+        if (
+            rel.parts[0] in ("src", "output", ".ipynb_checkpoints", "__pycache__")
+            or path.is_dir()
+            or path.suffix in (".pyc", ".html")
+        ):
             continue
         if path.name == "reference_runs.json":
             continue
@@ -98,8 +115,10 @@ def _copy_notebooks(dest: Path) -> list[str]:
 # repository that holds the bundle's files (https://github.com/OWNER/REPO, or .../tree/BRANCH). The notebooks' set-up
 # cell fetches the zip from there on Colab; for a GitHub repository each notebook also gets an "Open in Colab" link.
 
-_GITHUB = re.compile(r"https://github\.com/(?P<owner>[\w.-]+)/(?P<repo>[\w.-]+?)(?:\.git)?"
-                     r"(?:/tree/(?P<tree>[\w./-]+?)|/archive/refs/heads/(?P<archive>[\w./-]+?)\.zip)?/?")
+_GITHUB = re.compile(
+    r"https://github\.com/(?P<owner>[\w.-]+)/(?P<repo>[\w.-]+?)(?:\.git)?"
+    r"(?:/tree/(?P<tree>[\w./-]+?)|/archive/refs/heads/(?P<archive>[\w./-]+?)\.zip)?/?"
+)
 COLAB_BADGE = "https://colab.research.google.com/assets/colab-badge.svg"
 
 
@@ -107,12 +126,13 @@ def course_zip_url(course_url: str) -> str:
     """The zip the set-up cell fetches: course_url itself, or a GitHub repository's archive of its branch."""
     found = _GITHUB.fullmatch(course_url)
     if found and not found["archive"]:
-        return (f"https://github.com/{found['owner']}/{found['repo']}/archive/refs/heads/"
-                f"{found['tree'] or 'main'}.zip")
+        return f"https://github.com/{found['owner']}/{found['repo']}/archive/refs/heads/{found['tree'] or 'main'}.zip"
     if found or course_url.startswith(("https://", "http://", "file://")) and course_url.endswith(".zip"):
         return course_url
-    raise ValueError(f"COURSE_URL {course_url!r} is neither the address of the bundle's zip (https://.../x.zip) nor "
-                     "a GitHub repository holding the bundle (https://github.com/OWNER/REPO)")
+    raise ValueError(
+        f"COURSE_URL {course_url!r} is neither the address of the bundle's zip (https://.../x.zip) nor "
+        "a GitHub repository holding the bundle (https://github.com/OWNER/REPO)"
+    )
 
 
 def colab_link(course_url: str, notebook: str) -> str | None:
@@ -121,8 +141,10 @@ def colab_link(course_url: str, notebook: str) -> str | None:
     if not found:
         return None
     branch = found["tree"] or found["archive"] or "main"
-    return (f"https://colab.research.google.com/github/{found['owner']}/{found['repo']}/blob/{branch}/notebooks/"
-            f"{notebook}.ipynb")
+    return (
+        f"https://colab.research.google.com/github/{found['owner']}/{found['repo']}/blob/{branch}/notebooks/"
+        f"{notebook}.ipynb"
+    )
 
 
 def _publish_notebook(path: Path, course_url: str) -> None:
@@ -132,7 +154,7 @@ def _publish_notebook(path: Path, course_url: str) -> None:
         if "setup" in cell.get("metadata", {}).get("tags", []):
             source = "".join(cell["source"])
             if source.count('COURSE_URL = ""') != 1:
-                raise ValueError(f"{path.name}: its set-up cell has no `COURSE_URL = \"\"` line to fill in")
+                raise ValueError(f'{path.name}: its set-up cell has no `COURSE_URL = ""` line to fill in')
             cell["source"] = source.replace('COURSE_URL = ""', f"COURSE_URL = {json.dumps(course_zip_url(course_url))}")
     link = colab_link(course_url, path.stem)
     if link:
@@ -144,11 +166,15 @@ def _publish_notebook(path: Path, course_url: str) -> None:
 def _colab_section(course_url: str | None, names: list[str]) -> str:
     if not course_url:
         return ""
-    lines = ["## Google Colab", "",
-             "The notebooks run on Google Colab too. Each one's first cell keeps the course in your Google Drive",
-             "(`MyDrive/ddpg-course/`, fetched there the first time, so your exercises survive Colab's machine being",
-             "wiped) and installs Pymunk, the one package Colab lacks. Notebook 00 says how to edit your exercises",
-             "there.", ""]
+    lines = [
+        "## Google Colab",
+        "",
+        "The notebooks run on Google Colab too. Each one's first cell keeps the course in your Google Drive",
+        "(`MyDrive/ddpg-course/`, fetched there the first time, so your exercises survive Colab's machine being",
+        "wiped) and installs Pymunk, the one package Colab lacks. Notebook 00 says how to edit your exercises",
+        "there.",
+        "",
+    ]
     links = [(name, colab_link(course_url, name)) for name in names]
     if all(link for _, link in links):
         lines += [f"- [{name}]({link})" for name, link in links]
@@ -160,10 +186,12 @@ def _colab_section(course_url: str | None, names: list[str]) -> str:
 def environment_text() -> str:
     """The bundle's environment.txt: the course's pins, under a header about the bundle's own set-up."""
     pins = (ROOT / "environment.txt").read_text().split("\n\n", 1)[1]  # everything after the course's header
-    header = ["# The pinned environment of the course (pip requirements format).",
-              "# Install with:  python3 -m venv .venv && .venv/bin/pip install -r environment.txt   (or: make setup;",
-              "# README.md gives the Windows commands). Prebuilt wheels for Python 3.10 to 3.14 on Linux x86_64,",
-              "# macOS arm64 and Windows x86_64; a marker picks a version per Python where one cannot serve all."]
+    header = [
+        "# The pinned environment of the course (pip requirements format).",
+        "# Install with:  python3 -m venv .venv && .venv/bin/pip install -r environment.txt   (or: make setup;",
+        "# README.md gives the Windows commands). Prebuilt wheels for Python 3.10 to 3.14 on Linux x86_64,",
+        "# macOS arm64 and Windows x86_64; a marker picks a version per Python where one cannot serve all.",
+    ]
     return "\n".join(header) + "\n\n" + pins
 
 
@@ -208,12 +236,18 @@ def notebooks_with_reference_runs(notebooks: Path) -> set[str]:
 def _limitations(needs: dict[str, list[str]], with_runs: set[str] = frozenset()) -> str:
     if not needs and not with_runs:
         return ""
-    lines = ["## What the notebooks show of the reference", "",
-             "This bundle has none of the reference's implementations of what you write: everything in the notebooks",
-             "runs on your own code, except where a notebook compares it with the reference's:", ""]
+    lines = [
+        "## What the notebooks show of the reference",
+        "",
+        "This bundle has none of the reference's implementations of what you write: everything in the notebooks",
+        "runs on your own code, except where a notebook compares it with the reference's:",
+        "",
+    ]
     for name in sorted(with_runs):
-        lines.append(f"- `notebooks/{name}.ipynb` shows reference runs over several seeds that were trained when this "
-                     "bundle was built (`reference_results/`); the notebook says so under each picture that uses them.")
+        lines.append(
+            f"- `notebooks/{name}.ipynb` shows reference runs over several seeds that were trained when this "
+            "bundle was built (`reference_results/`); the notebook says so under each picture that uses them."
+        )
     for name, uses in needs.items():
         what = ", ".join(f"`{x}`" for x in uses)
         lines.append(f"- `notebooks/{name}.ipynb`: the cells that use {what} raise ImportError in this bundle.")
@@ -310,11 +344,14 @@ def train_reference_runs(runs: list[dict], cache: Path = REFERENCE_CACHE, echo=p
         shutil.rmtree(scratch, ignore_errors=True)
         scratch.mkdir(parents=True)
         specs.append({**settings, "out": str(scratch)})
-    echo(f"release: training {len(todo)} reference run(s) ({', '.join(s['name'] for s, _ in todo)}; "
-         f"{todo[0][0]['budget']} budget) ...")
+    echo(
+        f"release: training {len(todo)} reference run(s) ({', '.join(s['name'] for s, _ in todo)}; "
+        f"{todo[0][0]['budget']} budget) ..."
+    )
     env = {k: v for k, v in os.environ.items() if not k.startswith("AUTOGRADER_")}
-    proc = subprocess.run([sys.executable, "-c", _TRAIN], input=json.dumps(specs), cwd=ROOT, env=env,
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", _TRAIN], input=json.dumps(specs), cwd=ROOT, env=env, capture_output=True, text=True
+    )
     if proc.returncode != 0:
         for spec in specs:
             shutil.rmtree(spec["out"], ignore_errors=True)
@@ -323,8 +360,7 @@ def train_reference_runs(runs: list[dict], cache: Path = REFERENCE_CACHE, echo=p
         scratch = Path(spec["out"])
         folder.mkdir(parents=True, exist_ok=True)
         shutil.copytree(scratch, folder, dirs_exist_ok=True)  # write_runs' files: metrics and finals, no weights
-        (folder / "run.json").write_text(json.dumps({**settings, "key": folder.name}, indent=1, sort_keys=True)
-                                         + "\n")
+        (folder / "run.json").write_text(json.dumps({**settings, "key": folder.name}, indent=1, sort_keys=True) + "\n")
         shutil.rmtree(scratch, ignore_errors=True)
     for line in proc.stdout.strip().splitlines():
         echo(f"release: {line}")
@@ -332,8 +368,9 @@ def train_reference_runs(runs: list[dict], cache: Path = REFERENCE_CACHE, echo=p
     return folders
 
 
-def reference_runs(dest: Path, budget: str = "default", cache: Path = REFERENCE_CACHE, manifest: Path = MANIFEST,
-                   echo=print) -> list[str]:
+def reference_runs(
+    dest: Path, budget: str = "default", cache: Path = REFERENCE_CACHE, manifest: Path = MANIFEST, echo=print
+) -> list[str]:
     """Train (or reuse) each entry of the manifest and copy its runs' files to dest/reference_results/<name>/."""
     done = []
     entries = load_manifest(manifest)
@@ -344,8 +381,13 @@ def reference_runs(dest: Path, budget: str = "default", cache: Path = REFERENCE_
     return done
 
 
-def build(out: Path, train_reference_runs: bool = True, reference_budget: str = "default",
-          reference_cache: Path = REFERENCE_CACHE, course_url: str | None = None) -> Path:
+def build(
+    out: Path,
+    train_reference_runs: bool = True,
+    reference_budget: str = "default",
+    reference_cache: Path = REFERENCE_CACHE,
+    course_url: str | None = None,
+) -> Path:
     """Write the bundle to out/student/ (replacing it). Returns that folder.
 
     train_reference_runs: train (or take from reference_cache) the runs of notebooks/reference_runs.json and ship
@@ -363,14 +405,24 @@ def build(out: Path, train_reference_runs: bool = True, reference_budget: str = 
     (bundle / "exercises").mkdir()
     for path, text in plan.texts.items():
         path.write_text(text)
-    shutil.copytree(ROOT / "autograder", bundle / "autograder",
-                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "hidden", "edition.json"))
+    shutil.copytree(
+        ROOT / "autograder",
+        bundle / "autograder",
+        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "hidden", "edition.json"),
+    )
     for path in sorted((bundle / "autograder" / "graded").glob("ex*.py")):
         path.write_text(strip_references(path.read_text()))
-    (bundle / "autograder" / "edition.json").write_text(json.dumps(
-        {"edition": "student", "reference": "fixtures",
-         "about": "the student bundle: public tests only, compared with the fixtures in autograder/fixtures/"},
-        indent=1) + "\n")
+    (bundle / "autograder" / "edition.json").write_text(
+        json.dumps(
+            {
+                "edition": "student",
+                "reference": "fixtures",
+                "about": "the student bundle: public tests only, compared with the fixtures in autograder/fixtures/",
+            },
+            indent=1,
+        )
+        + "\n"
+    )
     edition.build(ROOT / "ddpg_ref", bundle / "ddpg_ref")
     names = _copy_notebooks(bundle / "notebooks")
     if course_url:
@@ -389,15 +441,16 @@ def build(out: Path, train_reference_runs: bool = True, reference_budget: str = 
     readme = readme.replace("__LIMITATIONS__", _limitations(needs, with_runs)).rstrip() + "\n"
     (bundle / "README.md").write_text(readme)
     shutil.copy2(TEMPLATES / "student_Makefile", bundle / "Makefile")
-    print(f"release: {len(names)} notebooks, {len(plan.texts)} exercise files, "
-          f"{sum(1 for t in load_tests().values() if not t.hidden)} public tests, {len(runs)} reference runs")
+    print(
+        f"release: {len(names)} notebooks, {len(plan.texts)} exercise files, "
+        f"{sum(1 for t in load_tests().values() if not t.hidden)} public tests, {len(runs)} reference runs"
+    )
     for name, uses in needs.items():
         print(f"release: note: notebooks/{name}.ipynb uses {', '.join(uses)}, which the bundle does not have")
     return bundle
 
 
-FIXTURE_ONLY = ('raise RuntimeError("the student bundle reads this test\'s reference values from '
-                'autograder/fixtures/")')
+FIXTURE_ONLY = 'raise RuntimeError("the student bundle reads this test\'s reference values from autograder/fixtures/")'
 
 
 def strip_references(source: str) -> str:
@@ -411,7 +464,7 @@ def strip_references(source: str) -> str:
                 if isinstance(item, ast.FunctionDef) and item.name == "reference":
                     cuts.append((item.body[0].lineno, item.end_lineno, item.body[0].col_offset))
     for first, last, indent in sorted(cuts, reverse=True):
-        lines[first - 1:last] = [" " * indent + FIXTURE_ONLY + "\n"]
+        lines[first - 1 : last] = [" " * indent + FIXTURE_ONLY + "\n"]
     return "".join(lines)
 
 
@@ -437,10 +490,17 @@ def _squeeze(text: str) -> str:
 
 
 # The course's vocabulary (gymnasium's API, torch's) rather than an answer: lines any notebook may show.
-IDIOMS = {"withtorch.no_grad():", "ifterminatedortruncated:", "obs,_=env.reset()", "forstepinrange(steps):",
-          "obs,_=env.reset(seed=seed)", "env.step(action)", "theta,theta_dot=self.state",
-          "reward(theta,theta_dot,u)",  # exercise 1's own function, called
-          "torch.manual_seed(seed)"}
+IDIOMS = {
+    "withtorch.no_grad():",
+    "ifterminatedortruncated:",
+    "obs,_=env.reset()",
+    "forstepinrange(steps):",
+    "obs,_=env.reset(seed=seed)",
+    "env.step(action)",
+    "theta,theta_dot=self.state",
+    "reward(theta,theta_dot,u)",  # exercise 1's own function, called
+    "torch.manual_seed(seed)",
+}
 
 
 def _code_only(path: Path) -> str:
@@ -448,8 +508,13 @@ def _code_only(path: Path) -> str:
     tree = ast.parse(path.read_text())
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
-        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) and isinstance(
-                getattr(body[0], "value", None), ast.Constant) and isinstance(body[0].value.value, str):
+        if (
+            isinstance(body, list)
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(getattr(body[0], "value", None), ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
             node.body = body[1:] or [ast.Pass()]
     return _squeeze(ast.unparse(tree))
 
@@ -498,8 +563,9 @@ def leaked_lines(text: str, secrets: dict[str, str] | None = None) -> list[str]:
 
 def _allowed_result(parts: tuple[str, ...]) -> bool:
     """A file reference_results/<run>/... may hold: metrics, settings and finals, never weights."""
-    return ((len(parts) == 2 and parts[1] in SEED_RUN_FILES)
-            or (len(parts) == 3 and SEED_DIR.fullmatch(parts[1]) is not None and parts[2] == "metrics.csv"))
+    return (len(parts) == 2 and parts[1] in SEED_RUN_FILES) or (
+        len(parts) == 3 and SEED_DIR.fullmatch(parts[1]) is not None and parts[2] == "metrics.csv"
+    )
 
 
 def verify(bundle: Path) -> list[str]:
@@ -519,13 +585,16 @@ def verify(bundle: Path) -> list[str]:
         text = path.read_text(errors="replace")
         if MARKER.search(text):
             problems.append(f"{rel}: holds a BEGIN/END SOLUTION (or HIDDEN TESTS) marker")
-        flat = text if path.suffix != ".ipynb" else "\n".join(
-            "".join(c.get("source", "")) for c in json.loads(text).get("cells", []))
+        flat = (
+            text
+            if path.suffix != ".ipynb"
+            else "\n".join("".join(c.get("source", "")) for c in json.loads(text).get("cells", []))
+        )
         for where in leaked_lines(flat, secrets):
             problems.append(f"{rel}: contains a solution line (solutions/{where})")
         for test_id in hidden:
             name = test_id.split(".", 1)[1]
-            if re.search(rf"\b(test_)?{re.escape(name)}\b", text) and name not in {t.split('.', 1)[1] for t in public}:
+            if re.search(rf"\b(test_)?{re.escape(name)}\b", text) and name not in {t.split(".", 1)[1] for t in public}:
                 problems.append(f"{rel}: mentions the hidden test {test_id}")
         if re.search(r"hidden\s*=\s*True\s*[,)]", text) and rel.startswith("autograder/"):
             problems.append(f"{rel}: registers a hidden test")
@@ -557,8 +626,9 @@ def verify(bundle: Path) -> list[str]:
     for path in sorted(results.rglob("*")) if results.is_dir() else []:
         rel = path.relative_to(bundle).as_posix()
         if path.is_file() and not _allowed_result(path.relative_to(results).parts):
-            problems.append(f"{rel}: reference_results/<run>/ may hold only {' and '.join(SEED_RUN_FILES)} and "
-                            "seed_<s>/metrics.csv")
+            problems.append(
+                f"{rel}: reference_results/<run>/ may hold only {' and '.join(SEED_RUN_FILES)} and seed_<s>/metrics.csv"
+            )
     edition_file = bundle / "autograder" / "edition.json"
     if not edition_file.is_file() or json.loads(edition_file.read_text()).get("edition") != "student":
         problems.append("autograder/edition.json is missing: the bundle's grader would not use the fixtures")
@@ -570,22 +640,38 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "dist", help="output folder (default dist/)")
     parser.add_argument("--verify", type=Path, metavar="BUNDLE", help="only verify an existing bundle folder")
     parser.add_argument("--no-zip", action="store_true", help="do not write the zip")
-    parser.add_argument("--no-reference-results", action="store_true",
-                        help="do not train the runs of notebooks/reference_runs.json")
-    parser.add_argument("--reference-budget", choices=REFERENCE_BUDGETS, default="default",
-                        help="train the reference runs at the notebooks' default budget (what students get) or at "
-                             "their CI budget (a few hundred steps, for tests); default: default")
-    parser.add_argument("--course-url", help="where the bundle will be published, for Google Colab: its zip's address, "
-                                             "or a GitHub repository holding it (default: $COURSE_URL)")
-    parser.add_argument("--reference-cache", type=Path, default=REFERENCE_CACHE,
-                        help="where trained reference runs are kept (default build/reference_results/)")
+    parser.add_argument(
+        "--no-reference-results", action="store_true", help="do not train the runs of notebooks/reference_runs.json"
+    )
+    parser.add_argument(
+        "--reference-budget",
+        choices=REFERENCE_BUDGETS,
+        default="default",
+        help="train the reference runs at the notebooks' default budget (what students get) or at "
+        "their CI budget (a few hundred steps, for tests); default: default",
+    )
+    parser.add_argument(
+        "--course-url",
+        help="where the bundle will be published, for Google Colab: its zip's address, "
+        "or a GitHub repository holding it (default: $COURSE_URL)",
+    )
+    parser.add_argument(
+        "--reference-cache",
+        type=Path,
+        default=REFERENCE_CACHE,
+        help="where trained reference runs are kept (default build/reference_results/)",
+    )
     args = parser.parse_args(argv)
     if args.verify:
         problems = verify(args.verify)
     else:
-        bundle = build(args.out, train_reference_runs=not args.no_reference_results,
-                       reference_budget=args.reference_budget, reference_cache=args.reference_cache,
-                       course_url=args.course_url or os.environ.get("COURSE_URL") or None)
+        bundle = build(
+            args.out,
+            train_reference_runs=not args.no_reference_results,
+            reference_budget=args.reference_budget,
+            reference_cache=args.reference_cache,
+            course_url=args.course_url or os.environ.get("COURSE_URL") or None,
+        )
         problems = verify(bundle)
         if not problems and not args.no_zip:
             path = zip_bundle(bundle, args.out / "student.zip")
