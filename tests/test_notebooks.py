@@ -68,6 +68,34 @@ def test_an_edition_block_is_read_by_its_edition_only():
             builder.parse(bad, "x.md")
 
 
+def test_a_code_block_the_builder_cannot_read_is_a_source_error():
+    for bad, says in (
+        ("# T\n\n```python\nx = 1\n", r"x\.md:3: the fence ```python is never closed"),
+        ("```python paramters\nX = 1\n```\n", r"a block ```python paramters \(valid: "),
+        ("```python parameters\nX = 1\n```\n\n```python ci\nX = 2\n```\n", r"a block ```python ci \(valid: "),
+    ):
+        with pytest.raises(builder.SourceError, match=says):
+            builder.parse(bad, "x.md")
+
+
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_a_source_opens_in_jupyter_as_its_notebook(name):
+    """Jupyter with jupytext opens notebooks/src/NN.md itself: its header names jupytext's Markdown format (from the
+    ::: lines jupytext would guess Pandoc's), the full edition's code cells are there in order (the other edition's
+    too, and the ::: lines as Markdown), and the CI budget is a raw cell, never run."""
+    import jupytext  # here: `make test-lowest` runs a test of this module in a venv without it
+
+    opened = jupytext.read(ROOT / "notebooks" / "src" / f"{name}.md")  # the format guessed, as Jupyter does
+    assert opened.metadata["jupytext"]["text_representation"]["format_name"] == "markdown"
+    assert opened.metadata["kernelspec"] == builder.KERNELSPEC
+    built = read(name)
+    in_jupyter = iter(c.source for c in opened.cells if c.cell_type == "code")
+    missing = [c.source for c in code_cells(built)[1:] if c.source not in in_jupyter]  # [0]: the set-up cell
+    assert not missing, f"{name}: Jupyter does not show these code cells of the built notebook in order: {missing}"
+    ci = built.metadata[runner.METADATA_KEY]["ci_parameters"]
+    assert [c.source for c in opened.cells if c.cell_type == "raw"] == [ci]
+
+
 # Words that belong to one edition: the bundle's notebooks never speak of the repository (or of files that are
 # stubs in the bundle), the repository's never explain the bundle.
 STUDENT_EDITION_NEVER = re.compile(r"full course|course repository|make test|student bundle|\btools/"

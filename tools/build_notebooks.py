@@ -1,13 +1,16 @@
 """Build notebooks/NN_topic.ipynb from their sources notebooks/src/NN_topic.md (the one place to edit a notebook).
 
-A source is Markdown. Its fenced code blocks become cells:
+A source is a notebook in jupytext's Markdown format (https://jupytext.readthedocs.io, "Jupytext Markdown"), which
+jupytext reads into cells here; with jupytext installed, Jupyter opens the source itself as a notebook too. Its YAML
+header names that format (without it jupytext would take the `:::` lines below for Pandoc's). Its fenced blocks:
 
-    ```python               a code cell
-    ```python parameters    a code cell tagged "parameters" (the defaults of the training budget)
-    ```python ci            not a cell: the overrides that CI runs with (`tools/run_notebooks.py --budget ci`
-                            injects them as a cell right after the parameters cell); kept in the notebook's metadata
+    ```python                   a code cell
+    ```python parameters        a code cell tagged "parameters" (the defaults of the training budget)
+    ```python ci active="md"    not a cell (a raw cell in Jupyter, so never run there): the overrides that CI runs
+                                with (`tools/run_notebooks.py --budget ci` injects them as a cell right after the
+                                parameters cell); kept in the notebook's metadata
 
-Everything else is Markdown; a line holding only `+++` starts a new Markdown cell. Fences of any other language
+Everything else is Markdown; two blank lines in a row start a new Markdown cell. Fences of any other language
 (```text for pseudocode, say) stay inside the Markdown. Every notebook's first code cell is the set-up cell,
 notebooks/src/setup_cell.py (one source for all of them; tagged "setup", shown collapsed under its title), which
 finds the course folder wherever the notebook runs and, on Google Colab, fetches the course. The notebooks are
@@ -16,7 +19,8 @@ written without outputs or execution counts and with stable cell ids, so buildin
 A source describes two editions of its notebook: the course repository's (notebooks/*.ipynb, "full") and the
 student bundle's ("student", which tools/release.py builds). What only one edition says sits between a line
 `::: full` (or `::: student`) and a line `:::`; blocks may hold Markdown and code cells and do not nest; everything
-outside them is in both. Each edition speaks of itself alone.
+outside them is in both. Each edition speaks of itself alone. The builder drops the other edition's blocks from the
+text before jupytext reads it; Jupyter, opening a source, shows both editions and the `:::` lines as Markdown.
 
     python tools/build_notebooks.py           write every notebook (or only those named: 03 07_ddpg ...)
     python tools/build_notebooks.py --check   exit 1, naming them, if a notebook differs from its source
@@ -26,6 +30,7 @@ outside them is in both. Each edition speaks of itself alone.
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import sys
 from pathlib import Path
@@ -36,7 +41,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SRC = ROOT / "notebooks" / "src"
 OUT = ROOT / "notebooks"
 FENCE = re.compile(r"^(?P<ticks>`{3,})(?P<info>.*)$")
-CELL_INFOS = {"python": None, "python parameters": "parameters", "python ci": "ci"}
+JUPYTEXT_FORMAT = "md:markdown"  # named: jupytext would take the `:::` lines for Pandoc's format
+CODE_BLOCKS = {"python": "code", "python parameters": "parameters", 'python ci active="md"': "ci"}  # by fence info
+LAYOUT_KEYS = {"lines_to_next_cell", "lines_to_end_of_cell_marker", "cell_marker"}  # jupytext's notes on blank lines
 METADATA_KEY = "ddpg_course"  # notebook metadata of ours: {"ci_parameters": "<code>"}
 KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
 SETUP_CELL = SRC / "setup_cell.py"
@@ -53,7 +60,7 @@ def setup_cell() -> nbformat.NotebookNode:
 
 
 class SourceError(ValueError):
-    """A notebook source that cannot be turned into a notebook (the message names the file and line)."""
+    """A notebook source that cannot be turned into a notebook (the message names the file, and the line if it can)."""
 
 
 def select_edition(text: str, edition: str = "full", path: str = "<string>") -> str:
@@ -70,8 +77,10 @@ def select_edition(text: str, edition: str = "full", path: str = "<string>") -> 
             continue
         name = match.group("edition")
         if name and block is not None:
-            raise SourceError(f"{path}:{n}: '::: {name}' inside the '::: {block}' block of line {opened} "
-                              "(blocks do not nest; close it with a line ':::')")
+            raise SourceError(
+                f"{path}:{n}: '::: {name}' inside the '::: {block}' block of line {opened} "
+                "(blocks do not nest; close it with a line ':::')"
+            )
         if name and name not in EDITIONS:
             raise SourceError(f"{path}:{n}: unknown edition '::: {name}' (valid: {', '.join(EDITIONS)})")
         if not name and block is None:
@@ -82,57 +91,51 @@ def select_edition(text: str, edition: str = "full", path: str = "<string>") -> 
     return "\n".join(kept) + "\n"
 
 
+def check_fences(text: str, path: str) -> None:
+    """Raise if a fenced block is never closed (jupytext would read the rest of the source into it, silently)."""
+    lines = text.splitlines()
+    ticks, opened = None, 0  # the open fence's backticks (None outside fences) and its line
+    for n, line in enumerate(lines, start=1):
+        if ticks is None and (fence := FENCE.match(line)):
+            ticks, opened = fence.group("ticks"), n
+        elif ticks is not None and line.rstrip() == ticks:
+            ticks = None
+    if ticks is not None:
+        raise SourceError(f"{path}:{opened}: the fence {lines[opened - 1].strip()} is never closed")
+
+
+def fence_info(read: nbformat.NotebookNode) -> str:
+    """The info string of the fence jupytext read a cell from: the language, then the cell's metadata as options."""
+    options = [k if v is None else f"{k}={json.dumps(v)}" for k, v in read.metadata.items() if k not in LAYOUT_KEYS]
+    return " ".join(["python", *options])
+
+
 def parse(text: str, path: str = "<string>", edition: str = "full") -> nbformat.NotebookNode:
     """The notebook a source describes, in one edition ("full": the course repository's; "student": the bundle's)."""
+    import jupytext  # here: tools/venvs.py's lowest-versions and Colab venvs import this module (via tools/release.py)
+
+    check_fences(text, path)
     text = select_edition(text, edition, path)
     cells: list[nbformat.NotebookNode] = []
     ci_source: str | None = None
-    markdown: list[str] = []
-
-    def flush_markdown() -> None:
-        body = "\n".join(markdown).strip("\n")
-        if body.strip():
-            cells.append(nbformat.v4.new_markdown_cell(body))
-        markdown.clear()
-
-    lines = text.splitlines()
-    i = 0
-    while i < len(lines):
-        line = lines[i]
-        fence = FENCE.match(line)
-        if line.strip() == "+++":
-            flush_markdown()
-            i += 1
+    for read in jupytext.reads(text, fmt=JUPYTEXT_FORMAT).cells:
+        if read.cell_type == "markdown":  # stripped of the blank lines left where the other edition's block was
+            if read.source.strip():
+                cells.append(nbformat.v4.new_markdown_cell(read.source.strip("\n")))
             continue
-        if not fence:
-            markdown.append(line)
-            i += 1
-            continue
-        # A fenced block: find where it closes (the same number of backticks, nothing after them).
-        ticks, info, start = fence.group("ticks"), " ".join(fence.group("info").split()), i
-        i += 1
-        body: list[str] = []
-        while i < len(lines) and lines[i].rstrip() != ticks:
-            body.append(lines[i])
-            i += 1
-        if i == len(lines):
-            raise SourceError(f"{path}:{start + 1}: the fence {ticks}{info} is never closed")
-        i += 1  # the closing fence
-        if info not in CELL_INFOS:
-            markdown.extend([line, *body, ticks])  # an ordinary fenced block of the Markdown (pseudocode, output)
-            continue
-        flush_markdown()
-        source = "\n".join(body).strip("\n")
-        if CELL_INFOS[info] == "ci":
+        info = fence_info(read)
+        kind = CODE_BLOCKS.get(info)
+        if kind is None or (read.cell_type == "raw") != (kind == "ci"):
+            raise SourceError(f"{path}: a block ```{info} (valid: {', '.join('```' + i for i in CODE_BLOCKS)})")
+        if kind == "ci":
             if ci_source is not None:
-                raise SourceError(f"{path}:{start + 1}: a second ```python ci block (only one is allowed)")
-            ci_source = source
+                raise SourceError(f"{path}: a second ```python ci block (only one is allowed)")
+            ci_source = read.source
             continue
-        cell = nbformat.v4.new_code_cell(source)
-        if CELL_INFOS[info] == "parameters":
+        cell = nbformat.v4.new_code_cell(read.source)
+        if kind == "parameters":
             cell.metadata["tags"] = ["parameters"]
         cells.append(cell)
-    flush_markdown()
     first_code = next((i for i, c in enumerate(cells) if c.cell_type == "code"), len(cells))
     cells.insert(first_code, setup_cell())
 
@@ -176,8 +179,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("names", nargs="*", help="notebooks to build, by name or number prefix (default: all)")
     parser.add_argument("--check", action="store_true", help="change nothing; exit 1 if a notebook is out of date")
-    parser.add_argument("--edition", choices=EDITIONS, default="full",
-                        help="full (the course repository's notebooks/, default) or student (the bundle's)")
+    parser.add_argument(
+        "--edition",
+        choices=EDITIONS,
+        default="full",
+        help="full (the course repository's notebooks/, default) or student (the bundle's)",
+    )
     parser.add_argument("--out", type=Path, help="write the notebooks here (default: notebooks/, only for full)")
     args = parser.parse_args(argv)
     if args.edition != "full" and args.out is None:
