@@ -1,11 +1,12 @@
-"""Benchmark: N seeds in one process with stacked networks (ddpg_ref/multiseed.py) against one seed of train().
+"""Benchmark: N seeds in one process, stacked engine (ddpg_ref/stacked.py), against one plain seed of train().
 
     python -m benchmarks.multiseed                    # 10k steps, "pendulum" preset, N = 1, 5 and 10, 3 repeats
     python -m benchmarks.multiseed --steps 3000 --repeats 1 --n 5
 
-Each repeat runs, one after the other: train() for seed 0 (the plain loop), train_seeds([0]), and train_seeds for
-seeds 0..N-1. The table gives the median wall time over repeats (and CPU time: where wall is well above CPU, other
-processes were taking the cores) and the ratio to one train() run. The target: 5 seeds in <= 2x the time of one.
+Each repeat runs, one after the other: train() for seed 0 (the plain engine), train_seeds([0]) (stacked), and
+train_seeds for seeds 0..N-1. The table gives the median wall time over repeats (and CPU time: where wall is well
+above CPU, other processes were taking the cores) and the ratio to one train() run. The target: 5 seeds in <= 2x
+the time of one.
 Evaluations (every eval_every steps, 20 episodes per seed) are part of the timed run. Writes
 benchmarks/results/multiseed.md.
 """
@@ -23,8 +24,7 @@ import numpy as np
 import torch
 
 from benchmarks import write_table
-from ddpg_ref import preset, train
-from ddpg_ref.multiseed import train_seeds
+from ddpg_ref import preset, train, train_seeds
 
 
 def timed(fn):
@@ -46,11 +46,14 @@ def main() -> None:
 
     config = preset(args.preset).replace(eval_every=args.eval_every, checkpoint_every=0)
     load_start = os.getloadavg()[0]
-    runs = {"train(), seed 0": lambda: [train(config, args.env, steps=args.steps, seed=0, progress=False)]}
-    runs["train_seeds([0])"] = lambda: train_seeds(config, args.env, steps=args.steps, seeds=[0], progress=False)
+    runs = {"train(), seed 0": lambda: [train(config, args.env, steps=args.steps, seed=0, progress=False,
+                                              engine="plain")]}  # fmt: skip
+    runs["train_seeds([0])"] = lambda: train_seeds(
+        config, args.env, steps=args.steps, seeds=[0], progress=False, engine="stacked"
+    )
     for n in args.n:
         runs[f"train_seeds(0..{n - 1})"] = lambda n=n: train_seeds(
-            config, args.env, steps=args.steps, seeds=range(n), progress=False
+            config, args.env, steps=args.steps, seeds=range(n), progress=False, engine="stacked"
         )
     walls = {name: [] for name in runs}
     cpus = {name: [] for name in runs}

@@ -46,7 +46,7 @@ import torch
 from benchmarks import write_table
 from ddpg_ref import Batch, DDPGAgent, ReplayBuffer, preset, train
 from ddpg_ref.losses import actor_loss, critic_loss, td_target
-from ddpg_ref.multiseed import StackedDDPG
+from ddpg_ref.stacked import StackedDDPG
 from ddpg_ref.targets import soft_update
 
 OBS_DIM, ACT_DIM = 3, 1
@@ -247,7 +247,8 @@ def flush_denormal_runs(repeats: int) -> list[str]:
                 keep = contextlib.nullcontext() if flush else mock.patch("torch.set_flush_denormal")
                 t, c = time.perf_counter(), time.process_time()
                 with keep:
-                    final[flush] = train(config, "Pendulum-v1", steps=steps, seed=0, progress=False).final_mean
+                    run = train(config, "Pendulum-v1", steps=steps, seed=0, progress=False, engine="plain")
+                    final[flush] = run.final_mean
                 wall[flush].append(time.perf_counter() - t)
                 cpu[flush].append(time.process_time() - c)
         for flush in (False, True):

@@ -7,14 +7,16 @@
 train loop's own evaluation) whose mean return is >= -200; its time is the training loop's clock at that row, so
 the evaluations before it count. Set-up (making the env and the networks, well under a second) does not.
 
-Measured, one seed at a time (sequentially, so each run has the machine to itself, up to other users):
-- train():             the plain loop the notebooks teach (DDPGAgent.update, autograd).
-- train_seeds([s]):    the same run through ddpg_ref/multiseed.py with N=1 (hand-written backward).
-- train_seeds(0-4):    all seeds in one process, stacked; per seed the shared clock when it got there.
-- SB3 DDPG:            if stable-baselines3 is importable, its DDPG with the same hyperparameters (nets, lr,
-                       gamma, tau, batch, buffer, learning_starts, Gaussian noise 0.1 in [-1, 1] action units,
-                       one update per step, same torch thread count), evaluated the same way. It is not a dependency
-                       of this project: install it in a separate environment to get this column.
+Measured in one run, one configuration after the other (so each has the machine to itself, up to other users):
+- plain, one seed at a time:     train(engine="plain"), the loop with the autograd agent the notebooks teach.
+- stacked, one seed at a time:   train(engine="stacked"), the same loop with the hand-differentiated engine, N=1.
+- plain / stacked, all seeds side by side: train_seeds(engine=...), one process; per seed the shared clock when
+                                 it got there, and the wall time of all seeds together.
+- SB3 DDPG:                      if stable-baselines3 is importable, its DDPG with the same hyperparameters (nets,
+                                 lr, gamma, tau, batch, buffer, learning_starts, Gaussian noise 0.1 in [-1, 1]
+                                 action units, one update per step, same torch thread count), one seed at a time,
+                                 evaluated the same way (ddpg_ref.rollout.play_episodes on the same 20 episodes).
+                                 It is not a dependency of this project: install it in a separate environment.
 Prints Markdown tables and writes benchmarks/results/time_to_solve.md.
 """
 
@@ -32,9 +34,8 @@ import numpy as np
 import torch
 
 from benchmarks import write_table
-from ddpg_ref import preset, train
-from ddpg_ref.multiseed import train_seeds
-from ddpg_ref.train import EVAL_SEED
+from ddpg_ref import preset, train, train_seeds
+from ddpg_ref.rollout import EVAL_SEED, play_episodes
 
 SOLVED = -200.0
 
@@ -46,17 +47,8 @@ def solved_at(metrics: list[dict], threshold: float = SOLVED) -> tuple[int | Non
 
 
 def evaluate_fn(act, env_id: str, episodes: int, seed: int = EVAL_SEED) -> list[float]:
-    """train.evaluate's protocol for any act(obs batch) -> action batch: episode i reset with seed + i, lockstep."""
-    envs = [gym.make(env_id) for _ in range(episodes)]
-    obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(envs)])
-    returns, running = np.zeros(episodes), np.ones(episodes, dtype=bool)
-    while running.any():
-        actions = act(obs)
-        for i in np.flatnonzero(running):
-            obs[i], reward, terminated, truncated, _ = envs[i].step(actions[i])
-            returns[i] += reward
-            running[i] = not (terminated or truncated)
-    return returns.tolist()
+    """train()'s evaluation for any act(obs batch) -> action batch: episode i reset with seed + i."""
+    return play_episodes(env_id, [seed + i for i in range(episodes)], act).returns.tolist()
 
 
 def run_sb3(config, env_id: str, steps: int, seed: int, eval_every: int) -> dict:
@@ -157,47 +149,51 @@ def main() -> None:
 
     config = preset(args.preset).replace(eval_every=args.eval_every, eval_episodes=20, checkpoint_every=0)
     load_start = os.getloadavg()[0]
-    results: dict[str, list[dict]] = {"train()": [], "train_seeds([s])": []}
-    for seed in args.seeds:
-        for name in results:
+    results: dict[str, list[dict]] = {}  # configuration -> one row per seed
+    walls: dict[str, float] = {}  # configuration -> wall seconds for all seeds
+    for engine in ("plain", "stacked"):
+        name = f"{engine} engine, one seed at a time"
+        results[name] = []
+        for seed in args.seeds:
             started = time.perf_counter()
-            if name == "train()":
-                r = train(config, args.env, steps=args.steps, seed=seed, progress=False)
-            else:
-                (r,) = train_seeds(config, args.env, steps=args.steps, seeds=[seed], progress=False)
+            r = train(config, args.env, steps=args.steps, seed=seed, progress=False, engine=engine)
             step, t = solved_at(r.metrics)
             results[name].append(
                 {"seed": seed, "solved_step": step, "solved_s": t, "final": r.final_mean,
                  "wall": time.perf_counter() - started}
             )  # fmt: skip
             print(f"{name} seed {seed}: solved at step {step} after {fmt(t)} s; final {r.final_mean:.1f}", flush=True)
+        walls[name] = sum(row["wall"] for row in results[name])
+    for engine in ("plain", "stacked"):
+        name = f"{engine} engine, {len(args.seeds)} seeds side by side (shared clock)"
+        started = time.perf_counter()
+        together = train_seeds(config, args.env, steps=args.steps, seeds=args.seeds, progress=False, engine=engine)
+        walls[name] = time.perf_counter() - started
+        results[name] = []
+        for seed, r in zip(args.seeds, together):
+            step, t = solved_at(r.metrics)
+            results[name].append(
+                {"seed": seed, "solved_step": step, "solved_s": t, "final": r.final_mean, "wall": walls[name]}
+            )
+        print(f"{name}: {walls[name]:.1f} s", flush=True)
 
-    started = time.perf_counter()
-    together = train_seeds(config, args.env, steps=args.steps, seeds=args.seeds, progress=False)
-    wall_together = time.perf_counter() - started
-    stacked_rows = []
-    for seed, r in zip(args.seeds, together):
-        step, t = solved_at(r.metrics)
-        stacked_rows.append(
-            {"seed": seed, "solved_step": step, "solved_s": t, "final": r.final_mean, "wall": wall_together}
-        )
-    print(f"train_seeds({args.seeds}): {wall_together:.1f} s", flush=True)
-
-    sb3_rows = []
+    sb3_version = None
     if not args.no_sb3:
         try:
             import stable_baselines3
 
             sb3_version = stable_baselines3.__version__
         except ImportError:
-            sb3_version = None
             print("stable-baselines3 is not installed: no side-by-side (pip install it in another environment)")
         if sb3_version:
             torch.set_num_threads(config.torch_threads)
+            name = f"Stable-Baselines3 {sb3_version} DDPG, one seed at a time"
+            results[name] = []
             for seed in args.seeds:
                 row = run_sb3(config, args.env, args.steps, seed, args.eval_every)
-                sb3_rows.append(row)
+                results[name].append(row)
                 print(f"SB3 seed {seed}: solved at {row['solved_step']} after {fmt(row['solved_s'])} s", flush=True)
+            walls[name] = sum(row["wall"] for row in results[name])
 
     lines = [
         f"# Time to solve {args.env} (deterministic eval mean >= {SOLVED:.0f})",
@@ -209,36 +205,20 @@ def main() -> None:
         f"{os.cpu_count()} cores, torch {torch.__version__}. Load average {load_start:.2f} at start, "
         f"{os.getloadavg()[0]:.2f} at the end (other engineers' jobs share these cores).",
         "",
-    ]
-    medians = {}
-    for name, rows in list(results.items()) + [
-        (f"train_seeds({args.seeds}), all at once (shared clock)", stacked_rows)
-    ]:
-        block, med_s, med_step = table(name, rows, args.steps, len(rows) if "all at once" in name else 1)
-        lines += block
-        medians[name] = (med_s, med_step)
-    solved_all = [r["solved_s"] for r in stacked_rows]
-    lines += [
-        f"All {len(args.seeds)} seeds together: "
-        + (f"the last one reached {SOLVED:.0f} after {max(solved_all):.1f} s" if None not in solved_all else
-           f"{sum(s is not None for s in solved_all)}/{len(solved_all)} reached {SOLVED:.0f}")
-        + f"; the whole {args.steps}-step run of all of them took {wall_together:.1f} s.",
+        "## Summary",
         "",
-    ]  # fmt: skip
-    if sb3_rows:
-        block, sb3_s, sb3_step = table(
-            f"Stable-Baselines3 {sb3_version} DDPG, same hyperparameters", sb3_rows, args.steps
-        )
-        lines += block
-        ours_s = medians["train()"][0]
-        sb3_sps = statistics.median(args.steps / r["wall"] for r in sb3_rows)
-        ours_sps = statistics.median(args.steps / r["wall"] for r in results["train()"])
-        ratio = f"{sb3_s / ours_s:.1f}x" if sb3_s and ours_s else "n/a (a median run did not solve)"
-        lines += [
-            f"Ratio SB3 / ours (train()): median time to solve {ratio}; env steps per second {ours_sps / sb3_sps:.1f}x "
-            f"faster here ({ours_sps:.0f} vs {sb3_sps:.0f}).",
-            "",
-        ]
+        f"| configuration | median env steps to {SOLVED:.0f} | median seconds to {SOLVED:.0f} | seeds solved | "
+        f"wall time, all {len(args.seeds)} seeds (s) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    blocks = []
+    for name, rows in results.items():
+        side_by_side = "side by side" in name
+        block, med_s, med_step = table(name, rows, args.steps, len(rows) if side_by_side else 1)
+        blocks += block
+        solved = sum(r["solved_step"] is not None for r in rows)
+        lines.append(f"| {name} | {fmt(med_step, '.0f')} | {fmt(med_s)} | {solved}/{len(rows)} | {walls[name]:.1f} |")
+    lines += ["", "## Per seed", ""] + blocks
     write_table("\n".join(lines), args.out)
 
 

@@ -8,23 +8,28 @@ The pieces, each in its own small module:
     noise.py          GaussianNoise, OrnsteinUhlenbeckNoise
     targets.py        soft_update, hard_update
     losses.py         td_target, critic_loss, actor_loss
-    config.py         DDPGConfig, preset(), with_algo()
-    agent.py          DDPGAgent
-    train.py          train(), evaluate(), load_agent()
-    metrics.py        the columns of metrics.csv
+    config.py         DDPGConfig, preset(), with_algo(), ALGORITHMS (TD3 as DDPG's config plus three differences)
+    agent.py          DDPGAgent, ddpg_update(), td3_update()
+    train.py          train(), train_seeds(), evaluate(): the training loop, once, for one seed or many
+    engines.py        the two engines the loop runs: "plain" (agent.py, autograd) and "stacked" (stacked.py)
+    stacked.py        StackedDDPG: N seeds' networks as stacked tensors, gradients by hand (the fast engine)
+    speed.py          the only calls of private torch APIs, each with a public fallback
+    rollout.py        play_episodes(): the one episode loop (evaluation, animations, benchmarks)
+    checkpoint.py     TrainState, save(), load(), load_agent(): versioned checkpoints
+    metrics.py        metrics.csv: its columns, writer and reader
     plots.py          learning curves, GIFs, Q-value maps
-    multiseed.py      train_seeds(): several seeds in one process, networks stacked (the fast path)
 """
 
 import ddpg_ref.envs  # noqa: F401  (registers the Pymunk pendulum with gymnasium)
 from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import Batch, ReplayBuffer
+from ddpg_ref.checkpoint import CheckpointError, load_agent
 from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
 from ddpg_ref.losses import actor_loss, critic_loss, td_target
 from ddpg_ref.networks import Actor, Critic
 from ddpg_ref.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from ddpg_ref.targets import hard_update, soft_update
-from ddpg_ref.train import CheckpointError, TrainResult, evaluate, load_agent, train
+from ddpg_ref.train import TrainResult, evaluate, train, train_seeds
 
 __all__ = [
     "Actor",
@@ -47,6 +52,7 @@ __all__ = [
     "soft_update",
     "td_target",
     "train",
+    "train_seeds",
     "with_algo",
 ]
 __version__ = "0.1.0"

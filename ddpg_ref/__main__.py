@@ -36,6 +36,21 @@ def parse_pairs(pairs: list[str], what: str) -> dict:
     return out
 
 
+def parse_seeds(text: str) -> list[int]:
+    """'0-4' -> [0, 1, 2, 3, 4]; '0,2,5' -> [0, 2, 5]; '0-2,7' -> [0, 1, 2, 7]."""
+    seeds: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        first, dash, last = part.partition("-")
+        try:
+            seeds += list(range(int(first), int(last) + 1)) if dash and first else [int(part)]
+        except ValueError:
+            raise ValueError(f"--seeds expects a list like 0-4 or 0,2,5 of integers >= 0, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise ValueError(f"--seeds must name at least one seed, each once and >= 0, got {text!r}")
+    return seeds
+
+
 def build_config(args: argparse.Namespace) -> DDPGConfig:
     overrides = parse_pairs(args.set, "--set")
     if "hidden" in overrides and isinstance(overrides["hidden"], int):
@@ -45,71 +60,33 @@ def build_config(args: argparse.Namespace) -> DDPGConfig:
 
 def cmd_train(args: argparse.Namespace) -> int:
     from ddpg_ref.plots import save_learning_curves
-    from ddpg_ref.train import train
+    from ddpg_ref.train import train_seeds, training_loop
 
     config = build_config(args)
     out = Path(args.out)
-    if args.seeds is not None:
-        return train_many_seeds(args, config, out)
-    result = train(
-        config,
-        env_id=args.env,
-        steps=args.steps,
-        seed=args.seed,
-        out_dir=out,
-        resume=args.resume,
-        progress=not args.no_progress,
-        env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
-    )
-    save_learning_curves(
-        [out], out / "learning_curve.png", title=f"{config.algo.upper()} on {args.env}, seed {args.seed}"
-    )
-    if result.interrupted:
-        return 130
-    returns = np.asarray(result.final_returns)
-    print(
-        f"Final evaluation ({len(returns)} episodes, deterministic policy): {returns.mean():.1f} +- {returns.std():.1f}"
-    )
-    print(
-        f"{result.steps} steps in {result.wall_time:.1f} s; wrote {out}/metrics.csv, checkpoint.pt, learning_curve.png"
-    )
-    return 0
-
-
-def train_many_seeds(args: argparse.Namespace, config: DDPGConfig, out: Path) -> int:
-    """--seeds: all the seeds in one process with stacked networks (ddpg_ref/multiseed.py); OUT/seed_<s>/ per seed."""
-    from ddpg_ref.multiseed import parse_seeds, train_seeds
-    from ddpg_ref.plots import save_learning_curves
-
-    seeds = parse_seeds(args.seeds)
-    if args.resume:
-        raise ValueError(
-            "--resume works one seed at a time: use --seed S --out OUT/seed_S --resume (each seed_S holds a checkpoint)"
-        )
-    results = train_seeds(
-        config,
-        env_id=args.env,
-        steps=args.steps,
-        seeds=seeds,
-        out_dir=out,
-        progress=not args.no_progress,
-        env_kwargs=parse_pairs(args.env_kwarg, "--env-kwarg"),
-    )
-    save_learning_curves(
-        [r.out_dir for r in results],
-        out / "learning_curve.png",
-        title=f"{config.algo.upper()} on {args.env}, {len(seeds)} seeds ({args.seeds})",
-    )
+    env_kwargs = parse_pairs(args.env_kwarg, "--env-kwarg")
+    if args.seeds is None:  # one seed: OUT/ holds its files
+        seeds, what = [args.seed], f"seed {args.seed}"
+        results = training_loop(config, args.env, args.steps, seeds, [out], args.resume, not args.no_progress,
+                                env_kwargs, args.engine)  # fmt: skip
+    else:  # several: OUT/seed_<s>/ each
+        seeds, what = parse_seeds(args.seeds), f"{len(parse_seeds(args.seeds))} seeds ({args.seeds})"
+        results = train_seeds(config, args.env, args.steps, seeds, out, args.resume, not args.no_progress,
+                              env_kwargs, args.engine)  # fmt: skip
+    save_learning_curves([r.out_dir for r in results], out / "learning_curve.png",
+                         title=f"{config.algo.upper()} on {args.env}, {what}")  # fmt: skip
     if any(r.interrupted for r in results):
         return 130
-    means = np.array([r.final_mean for r in results])
     for seed, result in zip(seeds, results):
-        print(f"seed {seed}: final evaluation {result.final_mean:.1f} +- {np.std(result.final_returns):.1f}")
-    print(f"Mean over {len(seeds)} seeds: {means.mean():.1f} (std across seeds {means.std():.1f})")
-    print(
-        f"{results[0].steps} steps x {len(seeds)} seeds in {results[0].wall_time:.1f} s; "
-        f"wrote {out}/seed_<s>/metrics.csv and checkpoint.pt, {out}/learning_curve.png"
-    )
+        returns = np.asarray(result.final_returns)
+        print(f"{'seed ' + str(seed) + ': ' if len(seeds) > 1 else ''}Final evaluation ({len(returns)} episodes, "
+              f"deterministic policy): {returns.mean():.1f} +- {returns.std():.1f}")
+    if len(seeds) > 1:
+        means = np.array([r.final_mean for r in results])
+        print(f"Mean over {len(seeds)} seeds: {means.mean():.1f} (std across seeds {means.std():.1f})")
+    files = "metrics.csv, checkpoint.pt" if len(seeds) == 1 else "seed_<s>/metrics.csv and checkpoint.pt"
+    print(f"{results[0].steps} steps x {len(seeds)} seed(s) in {results[0].wall_time:.1f} s with the "
+          f"{results[0].engine} engine; wrote {out}/{files}, {out}/learning_curve.png")
     return 0
 
 
@@ -170,8 +147,16 @@ def make_parser() -> argparse.ArgumentParser:
         "--seeds",
         default=None,
         metavar="LIST",
-        help="train several seeds at once, e.g. 0-4 or 0,2,5 (stacked networks, one process); "
+        help="train several seeds at once, e.g. 0-4 or 0,2,5 (one process, side by side); "
         "writes OUT/seed_<s>/ per seed and OUT/learning_curve.png with the mean and the spread",
+    )
+    p.add_argument(
+        "--engine",
+        default="auto",
+        choices=["auto", "plain", "stacked"],
+        help="what learns: plain (autograd, as the notebooks build it) or stacked (all seeds' networks as one set "
+        "of tensors, gradients written out by hand: faster, the same numbers up to float rounding); auto: stacked "
+        "where it applies",
     )
     p.add_argument("--out", default="runs/latest", help="output directory")
     p.add_argument("--preset", default="pendulum", choices=sorted(PRESETS), help="hyperparameter preset")
@@ -192,7 +177,9 @@ def make_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="passed to gymnasium.make, e.g. --env-kwarg integrator=gym (repeatable)",
     )
-    p.add_argument("--resume", action="store_true", help="continue exactly from OUT/checkpoint.pt")
+    p.add_argument(
+        "--resume", action="store_true", help="continue exactly from OUT/checkpoint.pt (--seeds: OUT/seed_<s>/)"
+    )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_train)
 

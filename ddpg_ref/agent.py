@@ -1,15 +1,19 @@
 """DDPGAgent: the actor, the critic(s), their target copies, optimisers, exploration noise and one update step.
 
-TD3 is not a subclass: it is three switches in the config (twin_critics, target_policy_noise, policy_delay).
+The update, two ways: ddpg_update (Lillicrap et al., 2016) and td3_update (Fujimoto et al., 2018). TD3 is not a
+subclass: it is DDPG's update with three differences, each a field of the config (config.ALGORITHMS) and each
+marked "TD3 difference" below, so the two functions read side by side.
 Shapes: obs (B, obs_dim), actions (B, act_dim), rewards / terminated / Q (B,).
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 import torch
+from torch import nn
 
 from ddpg_ref.buffer import Batch
 from ddpg_ref.config import DDPGConfig
@@ -60,7 +64,15 @@ class DDPGAgent:
         action_high,
         config: DDPGConfig | None = None,
         seed: int | None = None,
+        *,
+        actor: nn.Module | None = None,
+        critics: list[nn.Module] | None = None,
+        actor_optimizer: torch.optim.Optimizer | None = None,
+        critic_optimizer: torch.optim.Optimizer | None = None,
+        generator: torch.Generator | None = None,
     ):
+        """Networks and optimisers are built from the config unless given (given networks are used as they are;
+        the targets are copies of them). generator: the torch RNG of TD3's target noise (default: torch's global)."""
         self.config = config = config or DDPGConfig()
         self.device = resolve_device(config.device)
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
@@ -68,19 +80,24 @@ class DDPGAgent:
         self.action_high = np.asarray(action_high, dtype=np.float32).reshape(act_dim)
         if seed is not None:
             torch.manual_seed(seed)  # the initial weights
-        self.actor = Actor(obs_dim, act_dim, self.action_low, self.action_high, config.hidden).to(self.device)
-        self.critics = [
-            Critic(obs_dim, act_dim, config.hidden).to(self.device) for _ in range(2 if config.twin_critics else 1)
+        self.actor = actor if actor is not None else Actor(obs_dim, act_dim, self.action_low, self.action_high,
+                                                            config.hidden).to(self.device)
+        n_critics = 2 if config.twin_critics else 1
+        self.critics = critics if critics is not None else [
+            Critic(obs_dim, act_dim, config.hidden).to(self.device) for _ in range(n_critics)
         ]
+        if len(self.critics) != n_critics:
+            raise ValueError(f"DDPGAgent: the config asks for {n_critics} critic(s), {len(self.critics)} were given")
         # Target networks start as exact copies and are only ever moved by soft_update, never by an optimiser.
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_targets = [copy.deepcopy(c).requires_grad_(False) for c in self.critics]
-        self.actor_optimizer = make_adam(self.actor.parameters(), config.actor_lr)
-        self.critic_optimizer = make_adam(
+        self.actor_optimizer = actor_optimizer or make_adam(self.actor.parameters(), config.actor_lr)
+        self.critic_optimizer = critic_optimizer or make_adam(
             [p for c in self.critics for p in c.parameters()], config.critic_lr, config.critic_weight_decay
         )
         self.noise = make_noise(config, act_dim, seed)
         self.updates = 0  # critic updates done so far
+        self.generator = generator
         self._low = torch.as_tensor(self.action_low, device=self.device)
         self._high = torch.as_tensor(self.action_high, device=self.device)
 
@@ -101,55 +118,11 @@ class DDPGAgent:
                 f"act expects obs of shape ({self.obs_dim},) or (N, {self.obs_dim}), got {tuple(obs_t.shape)}"
             )
         action = self.actor(obs_t.reshape(-1, self.obs_dim)).cpu().numpy().reshape(*obs_t.shape[:-1], self.act_dim)
-        if explore:
-            scale = (self.action_high - self.action_low) / 2
-            action = np.clip(action + scale * self.noise(), self.action_low, self.action_high).astype(np.float32)
-        return action
+        return noisy_action(action, self.noise, self.action_low, self.action_high) if explore else action
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
-        """One gradient step of the critic(s), and (every policy_delay steps) of the actor and the targets.
-
-        Returns detached scalars: critic_loss, actor_loss (NaN on steps without an actor update), mean_q.
-        """
-        cfg = self.config
-        obs, actions, rewards, next_obs, terminated = batch
-        # 1. The TD target, computed without gradients from the target networks.
-        with torch.no_grad():
-            next_actions = self.actor_target(next_obs)
-            if cfg.target_policy_noise > 0:  # TD3: target policy smoothing
-                scale = self.actor.action_scale
-                eps = (torch.randn_like(next_actions) * cfg.target_policy_noise).clamp(
-                    -cfg.target_noise_clip, cfg.target_noise_clip
-                )
-                next_actions = torch.max(torch.min(next_actions + eps * scale, self._high), self._low)
-            next_q = self.critic_targets[0](next_obs, next_actions)
-            for target in self.critic_targets[1:]:  # TD3: clipped double Q, the smaller of the two
-                next_q = torch.min(next_q, target(next_obs, next_actions))
-            y = td_target(rewards, terminated, next_q, cfg.gamma)
-        # 2. The critic(s): regress Q(s, a) onto y.
-        qs = [critic(obs, actions) for critic in self.critics]
-        loss_q = sum(critic_loss(q, y) for q in qs)
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        loss_q.backward()
-        self.critic_optimizer.step()
-        self.updates += 1
-        loss_pi = torch.tensor(float("nan"))
-        # 3. The actor and the targets, every policy_delay critic updates (1 for DDPG).
-        if self.updates % cfg.policy_delay == 0:
-            # The actor's gradient flows *through* the critic to the action, but the critic's own weight gradients
-            # would be thrown away: freeze it so backward() does not compute them (less work, the same actor step).
-            self.critic.requires_grad_(False)
-            try:
-                loss_pi = actor_loss(self.critic(obs, self.actor(obs)))
-                self.actor_optimizer.zero_grad(set_to_none=True)
-                loss_pi.backward()
-            finally:
-                self.critic.requires_grad_(True)
-            self.actor_optimizer.step()
-            soft_update(self.actor_target, self.actor, cfg.tau)
-            for target, critic in zip(self.critic_targets, self.critics):
-                soft_update(target, critic, cfg.tau)
-        return {"critic_loss": loss_q.detach(), "actor_loss": loss_pi.detach(), "mean_q": qs[0].detach().mean()}
+        """One update step: td3_update when any TD3 difference is switched on in the config, else ddpg_update."""
+        return (ddpg_update if self.config.algo == "ddpg" else td3_update)(self, batch)
 
     def state_dict(self) -> dict:
         """Weights, targets, optimiser moments, noise state and update count (for exact resume)."""
@@ -183,3 +156,88 @@ class DDPGAgent:
         self.noise.rng.bit_generator.state = noise.pop("rng")
         vars(self.noise).update(noise)
         self.updates = state["updates"]
+
+
+def noisy_action(action: np.ndarray, noise, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """a = clip(mu(s) + scale * noise, low, high): the noise is in normalised units, scale = (high - low) / 2."""
+    return np.clip(action + (high - low) / 2 * noise(), low, high).astype(np.float32)
+
+
+# ----- the update: DDPG, and TD3 as DDPG with three differences ---------------------------------------------------
+#
+# Both return detached scalars: critic_loss, actor_loss (NaN on steps without an actor update) and mean_q.
+
+
+def ddpg_update(agent: DDPGAgent, batch: Batch) -> dict[str, torch.Tensor]:
+    """One DDPG update: the critic regresses onto y = r + gamma (1 - d) Q'(s', mu'(s')), the actor climbs
+    Q(s, mu(s)), the targets follow by Polyak averaging."""
+    obs, actions, rewards, next_obs, terminated = batch
+    with torch.no_grad():  # 1. The TD target, from the target networks, without gradients.
+        next_q = agent.critic_targets[0](next_obs, agent.actor_target(next_obs))
+        y = td_target(rewards, terminated, next_q, agent.config.gamma)
+    loss_q, mean_q = critic_step(agent, obs, actions, y)  # 2. The critic.
+    loss_pi = actor_step(agent, obs)  # 3. The actor, then the targets.
+    follow_targets(agent)
+    return {"critic_loss": loss_q, "actor_loss": loss_pi, "mean_q": mean_q}
+
+
+def td3_update(agent: DDPGAgent, batch: Batch) -> dict[str, torch.Tensor]:
+    """One TD3 update: ddpg_update with target policy smoothing, clipped double Q and delayed actor updates."""
+    obs, actions, rewards, next_obs, terminated = batch
+    with torch.no_grad():  # 1. The TD target, from the target networks, without gradients.
+        next_actions = smoothed(agent, agent.actor_target(next_obs))  # TD3 difference 1: target policy smoothing
+        next_q = functools.reduce(torch.min, [t(next_obs, next_actions) for t in agent.critic_targets])  # 2: min Q
+        y = td_target(rewards, terminated, next_q, agent.config.gamma)
+    loss_q, mean_q = critic_step(agent, obs, actions, y)  # 2. The critic(s).
+    loss_pi = torch.tensor(float("nan"))
+    if agent.updates % agent.config.policy_delay == 0:  # TD3 difference 3: the actor and targets every d updates
+        loss_pi = actor_step(agent, obs)  # 3. The actor, then the targets.
+        follow_targets(agent)
+    return {"critic_loss": loss_q, "actor_loss": loss_pi, "mean_q": mean_q}
+
+
+def smoothed(agent: DDPGAgent, next_actions: torch.Tensor) -> torch.Tensor:
+    """a' + clip(eps, -c, c) * scale, clipped to the bounds, eps ~ N(0, target_policy_noise^2) (normalised units).
+
+    next_actions (B, act_dim) -> (B, act_dim); unchanged when target_policy_noise is 0."""
+    cfg = agent.config
+    if cfg.target_policy_noise == 0:
+        return next_actions
+    eps = torch.randn(next_actions.shape, generator=agent.generator, device=next_actions.device)
+    eps = (eps * cfg.target_policy_noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
+    return torch.max(torch.min(next_actions + eps * agent.actor.action_scale, agent._high), agent._low)
+
+
+def critic_step(
+    agent: DDPGAgent, obs: torch.Tensor, actions: torch.Tensor, y: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """One gradient step of every critic on sum_k mean (Q_k(s, a) - y)^2; returns that loss and mean Q_1(s, a)."""
+    qs = [critic(obs, actions) for critic in agent.critics]
+    loss_q = sum(critic_loss(q, y) for q in qs)
+    agent.critic_optimizer.zero_grad(set_to_none=True)
+    loss_q.backward()
+    agent.critic_optimizer.step()
+    agent.updates += 1
+    return loss_q.detach(), qs[0].detach().mean()
+
+
+def actor_step(agent: DDPGAgent, obs: torch.Tensor) -> torch.Tensor:
+    """One gradient step of the actor on -mean Q_1(s, mu(s)); returns that loss."""
+    # The actor's gradient flows *through* the critic to the action, but the critic's own weight gradients
+    # would be thrown away: freeze it so backward() does not compute them (less work, the same actor step).
+    agent.critic.requires_grad_(False)
+    try:
+        loss_pi = actor_loss(agent.critic(obs, agent.actor(obs)))
+        agent.actor_optimizer.zero_grad(set_to_none=True)
+        loss_pi.backward()
+    finally:
+        agent.critic.requires_grad_(True)
+    agent.actor_optimizer.step()
+    return loss_pi.detach()
+
+
+def follow_targets(agent: DDPGAgent) -> None:
+    """theta' <- tau theta + (1 - tau) theta' for the target actor and every target critic."""
+    soft_update(agent.actor_target, agent.actor, agent.config.tau)
+    for target, critic in zip(agent.critic_targets, agent.critics):
+        soft_update(target, critic, agent.config.tau)

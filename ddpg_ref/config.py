@@ -6,7 +6,8 @@ Presets (pick one with `preset("name")` or `--preset name` on the command line):
   section 7 (Adam, lr 1e-4 / 1e-3, L2 1e-2 on the critic, tau 1e-3, 400-300 nets, batch 64, OU noise).
 - "article": the settings of the seed article's PyTorch listing (its learning rates are swapped relative to
   the paper; its noise is Gaussian 0.1 N*m), for comparison. Only its settings: none of its bugs.
-TD3 (Fujimoto et al., 2018) is four fields of the same config; `with_algo(config, "td3")` sets them.
+Algorithms are data (ALGORITHMS): TD3 (Fujimoto et al., 2018) is DDPG's config with three differences, each one
+field; `with_algo(config, "td3")` sets them, `with_algo(config, "ddpg")` resets them.
 """
 
 from __future__ import annotations
@@ -14,7 +15,14 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-ALGOS = ("ddpg", "td3")
+# Each algorithm as the values it gives the fields where it differs from another. TD3's three differences:
+# clipped double Q (twin_critics), target policy smoothing (target_policy_noise, clipped at target_noise_clip)
+# and delayed actor and target updates (policy_delay). The values are those of Fujimoto et al. (2018), section 5.
+ALGORITHMS: dict[str, dict[str, object]] = {
+    "ddpg": {"twin_critics": False, "target_policy_noise": 0.0, "target_noise_clip": 0.5, "policy_delay": 1},
+    "td3": {"twin_critics": True, "target_policy_noise": 0.2, "target_noise_clip": 0.5, "policy_delay": 2},
+}
+ALGOS = tuple(ALGORITHMS)
 NOISE_TYPES = ("gaussian", "ou")
 
 
@@ -90,8 +98,11 @@ class DDPGConfig:
 
     @property
     def algo(self) -> str:
-        """ "td3" when any TD3 feature is on, else "ddpg"."""
-        return "td3" if (self.twin_critics or self.target_policy_noise > 0 or self.policy_delay > 1) else "ddpg"
+        """ "ddpg" when none of TD3's differences is on, else "td3" (an ablation, with only some on, is a TD3 too:
+        it runs agent.td3_update)."""
+        ddpg = ALGORITHMS["ddpg"]
+        differs = [k for k in ("twin_critics", "target_policy_noise", "policy_delay") if getattr(self, k) != ddpg[k]]
+        return "td3" if differs else "ddpg"
 
     def replace(self, **changes) -> DDPGConfig:
         """A copy with some fields changed (unknown field names raise a clear error)."""
@@ -165,9 +176,7 @@ def preset(name: str = "pendulum", **overrides) -> DDPGConfig:
 
 
 def with_algo(config: DDPGConfig, algo: str) -> DDPGConfig:
-    """Turn TD3's three ideas on ("td3") or off ("ddpg") in a config, keeping everything else."""
-    if algo == "td3":
-        return config.replace(twin_critics=True, target_policy_noise=0.2, target_noise_clip=0.5, policy_delay=2)
-    if algo == "ddpg":
-        return config.replace(twin_critics=False, target_policy_noise=0.0, policy_delay=1)
-    raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    """The config with the fields of ALGORITHMS[algo] set ("td3": its three differences on; "ddpg": all off)."""
+    if algo not in ALGORITHMS:
+        raise ValueError(f"unknown algo {algo!r}; valid: {', '.join(ALGORITHMS)}")
+    return config.replace(**ALGORITHMS[algo])

@@ -11,8 +11,6 @@ counter-clockwise positive.
 
 from __future__ import annotations
 
-import csv
-import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -23,7 +21,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ddpg_ref.metrics import METRIC_FIELDS
+from ddpg_ref.metrics import read_metrics
 
 if TYPE_CHECKING:
     import torch
@@ -31,74 +29,9 @@ if TYPE_CHECKING:
 PathLike = str | os.PathLike[str]
 Metrics = Mapping[str, np.ndarray]
 
-#: The columns of metrics.csv, in order, exactly as training writes them.
-METRICS_COLUMNS: tuple[str, ...] = METRIC_FIELDS
 
 _FIGSIZE = (8.0, 5.0)
 _DPI = 100
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# Reading metrics
-# ---------------------------------------------------------------------------------------------------------------
-
-
-def _metrics_file(path: PathLike) -> Path:
-    """The metrics.csv for `path`, which is either that file or a run directory holding it."""
-    p = Path(path)
-    if p.is_dir():
-        p = p / "metrics.csv"
-    if not p.is_file():
-        raise FileNotFoundError(f"no metrics file at {p} (give a metrics.csv or a run directory that contains one)")
-    return p
-
-
-def read_metrics(path: PathLike) -> dict[str, np.ndarray]:
-    """Read a run's metrics.csv into one float array per column.
-
-    Args:
-        path: a metrics.csv file, or a run directory that contains one.
-
-    Returns:
-        {column name: float64 array with one entry per row}, for every column of `METRICS_COLUMNS`.
-        Empty cells (a column that does not apply to that row, e.g. `eval_mean` on a row without an
-        evaluation) become NaN, so `~np.isnan(m["eval_mean"])` selects the evaluation rows.
-
-    Raises:
-        FileNotFoundError: there is no such file (or the directory holds no metrics.csv).
-        ValueError: the header is not exactly `METRICS_COLUMNS`, a row has the wrong number of cells,
-            or a cell is not a number. The message names the file and the line.
-    """
-    file = _metrics_file(path)
-    with open(file, newline="", encoding="utf-8-sig") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None:
-            raise ValueError(f"{file} is empty; expected the header {','.join(METRICS_COLUMNS)}")
-        header = [name.strip() for name in header]
-        if tuple(header) != METRICS_COLUMNS:
-            raise ValueError(
-                f"{file} has the header {','.join(header)!r}; expected exactly {','.join(METRICS_COLUMNS)!r}"
-            )
-        columns: list[list[float]] = [[] for _ in METRICS_COLUMNS]
-        for row in reader:
-            line = reader.line_num
-            if not row:  # a blank line, e.g. at the end of the file
-                continue
-            if len(row) != len(METRICS_COLUMNS):
-                raise ValueError(f"{file}, line {line}: {len(row)} cells, expected {len(METRICS_COLUMNS)}")
-            for j, cell in enumerate(row):
-                cell = cell.strip()
-                if cell == "":
-                    columns[j].append(math.nan)
-                    continue
-                try:
-                    columns[j].append(float(cell))
-                except ValueError:
-                    raise ValueError(
-                        f"{file}, line {line}: column {METRICS_COLUMNS[j]!r} holds {cell!r}, which is not a number"
-                    ) from None
-    return {name: np.asarray(values, dtype=np.float64) for name, values in zip(METRICS_COLUMNS, columns, strict=True)}
 
 
 def _as_metrics(run: PathLike | Metrics) -> Metrics:
@@ -402,46 +335,37 @@ def animate_policy(
     """
     import gymnasium as gym
 
+    from ddpg_ref.rollout import play_episodes
+
     try:
         import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
     except ImportError:
         if env_id.startswith("ddpg_ref/"):
             raise
 
-    env = gym.make(env_id)
-    is_pendulum = env.observation_space.shape == (3,)
+    probe = gym.make(env_id)
+    is_pendulum = probe.observation_space.shape == (3,)
+    low, high = getattr(probe.action_space, "low", None), getattr(probe.action_space, "high", None)
+    shape = probe.action_space.shape
+    probe.close()
     if not is_pendulum:
-        env.close()
         try:
-            env = gym.make(env_id, render_mode="rgb_array")
+            gym.make(env_id, render_mode="rgb_array").close()
         except Exception as e:
             raise RuntimeError(f"cannot render {env_id!r}: gymnasium.make(render_mode='rgb_array') failed: {e}") from e
 
-    low = getattr(env.action_space, "low", None)
-    high = getattr(env.action_space, "high", None)
-    frames: list[np.ndarray] = []
-    observations: list[np.ndarray] = []
-    actions: list[np.ndarray] = []
-    try:
-        obs, _ = env.reset(seed=seed)
-        for _ in range(steps):
-            if not is_pendulum:
-                frames.append(_render_frame(env, env_id))
-            action = np.asarray(policy(np.asarray(obs)), dtype=np.float32).reshape(env.action_space.shape)
-            if low is not None and high is not None:
-                action = np.clip(action, low, high)
-            observations.append(np.asarray(obs, dtype=np.float64))
-            actions.append(action)
-            obs, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                break
-    finally:
-        env.close()
+    def one_at_a_time(obs: np.ndarray) -> np.ndarray:  # play_episodes passes a batch (1, obs_dim)
+        action = np.asarray(policy(np.asarray(obs[0])), dtype=np.float32).reshape(shape)
+        return (np.clip(action, low, high) if low is not None and high is not None else action)[None]
 
+    episode = play_episodes(env_id, [seed], one_at_a_time, max_steps=steps, record=True,
+                            render=None if is_pendulum else (lambda env: _render_frame(env, env_id)))
+    observations, actions = episode.observations[0], episode.actions[0]
+    frames = [] if is_pendulum else episode.frames[0]
     if is_pendulum:
         max_torque = float(np.max(np.abs(high))) if high is not None else 2.0
         torques = np.array([float(np.ravel(a)[0]) for a in actions])
-        frames = pendulum_frames(np.stack(observations), torques, max_torque=max_torque)
+        frames = pendulum_frames(observations.astype(np.float64), torques, max_torque=max_torque)
     if path is not None:
         save_gif(frames, path, fps=fps)
     return frames

@@ -5,12 +5,12 @@ One learning curve proves little about DDPG: seeds disagree. So a notebook that 
 the reference over several seeds:
 
     runs = seed_runs("07_reference", config, env_id="Pendulum-v1", steps=6000, seeds=(0, 1, 2, 3, 4))
-    runs.curves[s]    {metrics.csv column: array}, as ddpg_ref.plots.read_metrics gives them (NaN where n/a)
+    runs.curves[s]    {metrics.csv column: array}, as ddpg_ref.metrics.read_metrics gives them (NaN where n/a)
     runs.finals[s]    {"eval_mean": final greedy return, "q0": the critic's Q(s0, mu(s0)), "g0": the measured
                       discounted return}, each a mean over config.eval_episodes fixed start states s0
     runs.source       one sentence saying where the numbers come from, for the notebook to print
 
-Where ddpg_ref.multiseed can be imported (the course repository), the runs are trained here with train_seeds (all
+Where ddpg_ref.train can be imported (the course repository), the runs are trained here with train_seeds (all
 seeds at once: five seeds cost about twice one). In the student bundle the training code is withheld; the runs are
 read from reference_results/<name>/, which tools/release.py trains from the entry of that name in
 notebooks/reference_runs.json:
@@ -108,28 +108,21 @@ def _manifest_entry(name: str, wanted: dict, manifest: Path) -> None:
                          f"CI budget: {'; '.join(gaps['ci'])}.")
 
 
-def _columns() -> tuple[str, ...]:
-    from ddpg_ref.metrics import METRIC_FIELDS
-
-    return METRIC_FIELDS
-
-
 def write_runs(runs: SeedRuns, folder: Path) -> None:
     """folder/seed_<s>/metrics.csv per seed, finals.json and run.json (the settings): metrics only, no weights."""
     folder.mkdir(parents=True, exist_ok=True)
+    from ddpg_ref.metrics import columns_to_rows, write_metrics
+
     for seed, curve in runs.curves.items():
-        lines = [",".join(_columns())]
-        for i in range(len(curve["step"])):
-            lines.append(",".join("" if np.isnan(curve[k][i]) else f"{curve[k][i]:.10g}" for k in _columns()))
         (folder / f"seed_{seed}").mkdir(exist_ok=True)
-        (folder / f"seed_{seed}" / "metrics.csv").write_text("\n".join(lines) + "\n")
+        write_metrics(folder / f"seed_{seed}" / "metrics.csv", columns_to_rows(curve))
     (folder / FINALS_FILE).write_text(json.dumps({str(s): v for s, v in runs.finals.items()}, indent=1) + "\n")
     (folder / RUN_FILE).write_text(json.dumps({"name": runs.name, **runs.settings}, indent=1, sort_keys=True) + "\n")
 
 
 def read_runs(name: str, folder: Path) -> SeedRuns:
     """The runs precomputed into folder (write_runs' layout)."""
-    from ddpg_ref.plots import read_metrics
+    from ddpg_ref.metrics import read_metrics
 
     settings = json.loads((folder / RUN_FILE).read_text())
     settings.pop("name", None)
@@ -151,7 +144,7 @@ def seed_runs(
     """The reference's runs of `config`, one per seed (see the module docstring): trained here, or precomputed."""
     wanted = settings_of(config, env_id, steps, seeds, env_kwargs)
     try:
-        from ddpg_ref.multiseed import train_runs  # withheld in the student bundle
+        from ddpg_ref.train import train_study  # withheld in the student bundle
     except ImportError:
         folder = RESULTS / name
         if not (folder / RUN_FILE).is_file():
@@ -165,4 +158,4 @@ def seed_runs(
         return runs
     if MANIFEST.is_file():
         _manifest_entry(name, wanted, MANIFEST)
-    return train_runs(name, wanted)
+    return train_study(name, wanted)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from ddpg_ref.speed import lerp_all_
+
 
 @torch.no_grad()
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
@@ -17,8 +19,7 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     target_params, source_params = list(target.parameters()), list(source.parameters())
     if len(target_params) != len(source_params):
         raise ValueError("soft_update: target and source have different architectures")
-    # lerp_(end, weight): target += weight * (source - target), i.e. exactly the formula above, fused.
-    torch._foreach_lerp_(target_params, source_params, tau)
+    lerp_all_(target_params, source_params, tau)  # target += tau * (source - target): the formula above
     for t, s in zip(target.buffers(), source.buffers()):
         t.copy_(s)
 

@@ -1,6 +1,7 @@
-"""train() and evaluate(): the DDPG loop, top to bottom, with evaluation, metrics, checkpoints and exact resume.
+"""The training loop, once, for one seed or many: train(), train_seeds() and evaluate().
 
-The loop (Lillicrap et al., 2016, Algorithm 1, with the modern warm-up of uniform random actions):
+The loop (Lillicrap et al., 2016, Algorithm 1, with the modern warm-up of uniform random actions), for each of N
+seeds side by side (N = 1 is the ordinary run):
 
     for each env step:
         a = uniform random action               (first learning_starts steps)
@@ -10,18 +11,18 @@ The loop (Lillicrap et al., 2016, Algorithm 1, with the modern warm-up of unifor
         s = s'; on episode end: reset env and noise
         sample a batch, update critic(s), actor and targets
         every eval_every steps: evaluate the deterministic policy on fixed seeds
+
+What learns is an engine (ddpg_ref/engines.py): "plain", the autograd DDPGAgent of the notebooks, or "stacked", the
+same N learners as stacked tensors with hand-written gradients ("auto", the default, picks it where it applies).
+Bookkeeping sits in small helpers below the loop: the per-seed Run, LossMeans, checkpoints, Ctrl-C.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import os
-import pickle
 import signal
 import time
-import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,59 +32,34 @@ import torch
 from tqdm import tqdm  # the plain bar: tqdm.auto wants ipywidgets in notebooks
 
 import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
-from ddpg_ref.agent import DDPGAgent
-from ddpg_ref.buffer import ReplayBuffer
+from ddpg_ref import checkpoint
+from ddpg_ref.agent import DDPGAgent, noisy_action
+from ddpg_ref.buffer import Batch, ReplayBuffer
+from ddpg_ref.checkpoint import CheckpointError, TrainState, load_agent
 from ddpg_ref.config import DDPGConfig, preset
+from ddpg_ref.engines import Engine, make_engine, resolve_engine
+from ddpg_ref.metrics import append_metrics, rows_to_columns, write_metrics
+from ddpg_ref.rollout import EVAL_SEED, make_env, play_episodes
 
-METRIC_FIELDS = (
-    "step",
-    "episode",
-    "episode_return",
-    "eval_mean",
-    "eval_std",
-    "critic_loss",
-    "actor_loss",
-    "mean_q",
-    "time_s",
-)
-CHECKPOINT_FORMAT = "ddpg_ref-checkpoint"
-CHECKPOINT_VERSION = 1
-EVAL_SEED = 1_000_000  # evaluation episode i is reset with seed EVAL_SEED + i, whatever the training seed
-
-
-class CheckpointError(ValueError):
-    """A checkpoint file that cannot be used: corrupt, not ours, or from another env or config."""
+__all__ = ["CheckpointError", "EVAL_SEED", "TrainResult", "evaluate", "load_agent", "make_env", "train", "train_seeds"]
 
 
 @dataclass
 class TrainResult:
-    """What train() returns."""
+    """What train() returns (train_seeds: one per seed)."""
 
     agent: DDPGAgent
     metrics: list[dict] = field(repr=False)  # the rows of metrics.csv
     final_returns: list[float]  # per-episode returns of the final evaluation
     steps: int  # env steps done
-    wall_time: float  # seconds of this call
+    wall_time: float  # seconds of this call (train_seeds: of the whole call, all seeds)
     out_dir: Path | None = None
     interrupted: bool = False  # True when stopped by Ctrl-C (a checkpoint was saved)
+    engine: str = "plain"  # which engine ran: "plain" or "stacked"
 
     @property
     def final_mean(self) -> float:
         return float(np.mean(self.final_returns)) if self.final_returns else math.nan
-
-
-def make_env(env_id: str, **env_kwargs) -> gym.Env:
-    """gym.make with a clear error for action spaces DDPG cannot handle."""
-    env = gym.make(env_id, **env_kwargs)
-    if not isinstance(env.action_space, gym.spaces.Box) or len(env.action_space.shape) != 1:
-        env.close()
-        raise ValueError(f"{env_id}: DDPG needs a continuous (Box) 1-D action space, got {env.action_space}")
-    if not isinstance(env.observation_space, gym.spaces.Box) or len(env.observation_space.shape) != 1:
-        env.close()
-        raise ValueError(
-            f"{env_id}: this implementation needs a flat Box observation space, got {env.observation_space}"
-        )
-    return env
 
 
 def evaluate(
@@ -93,10 +69,7 @@ def evaluate(
     seed: int = EVAL_SEED,
     env_kwargs: dict | None = None,
 ) -> list[float]:
-    """Returns of `episodes` episodes of the deterministic policy mu(s) (no noise); episode i uses seed + i.
-
-    All episodes run side by side in lockstep, so the actor is called once per time step on a batch (N, obs_dim).
-    """
+    """Returns of `episodes` episodes of the deterministic policy mu(s) (no noise); episode i uses seed + i."""
     if isinstance(agent_or_checkpoint, DDPGAgent):
         agent = agent_or_checkpoint
         if env_id is None:
@@ -105,28 +78,7 @@ def evaluate(
         agent, meta = load_agent(agent_or_checkpoint)
         env_id = env_id or meta["env_id"]
         env_kwargs = meta["env_kwargs"] if env_kwargs is None else env_kwargs
-    envs = [make_env(env_id, **(env_kwargs or {})) for _ in range(episodes)]
-    return lockstep_returns(envs, [seed + i for i in range(episodes)], agent.act).tolist()
-
-
-def lockstep_returns(envs: list[gym.Env], seeds: list[int], policy) -> np.ndarray:
-    """Play one episode in each env (env i reset with seeds[i]) side by side; returns their returns, shape (M,).
-
-    policy maps the observations of all M envs, (M, obs_dim), to their actions, (M, act_dim); it is called once per
-    time step, also for envs whose episode has ended (their actions are ignored). The envs are closed at the end.
-    """
-    obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds)])
-    returns = np.zeros(len(envs))
-    running = np.ones(len(envs), dtype=bool)
-    while running.any():
-        actions = policy(obs)
-        for i in np.flatnonzero(running):
-            obs[i], reward, terminated, truncated, _ = envs[i].step(actions[i])
-            returns[i] += reward
-            running[i] = not (terminated or truncated)
-    for env in envs:
-        env.close()
-    return returns
+    return play_episodes(env_id, [seed + i for i in range(episodes)], agent.act, env_kwargs).returns.tolist()
 
 
 def train(
@@ -138,137 +90,287 @@ def train(
     resume: bool = False,
     progress: bool = True,
     env_kwargs: dict | None = None,
+    engine: str = "auto",
 ) -> TrainResult:
-    """Train DDPG (or TD3, per the config) for `steps` env steps.
+    """Train DDPG (or TD3, per the config) for `steps` env steps: the training loop with one seed.
 
     With out_dir, writes out_dir/metrics.csv as it goes and out_dir/checkpoint.pt every checkpoint_every steps,
     at the end, and on Ctrl-C. resume=True continues exactly from out_dir/checkpoint.pt (same numbers as an
-    uninterrupted run). Returns a TrainResult.
+    uninterrupted run). engine: "auto", "plain" or "stacked" (see ddpg_ref/engines.py). Returns a TrainResult.
     """
+    out_dirs = [Path(out_dir) if out_dir is not None else None]
+    return training_loop(config, env_id, steps, [seed], out_dirs, resume, progress, env_kwargs, engine)[0]
+
+
+def train_seeds(
+    config: DDPGConfig | str | None = None,
+    env_id: str = "Pendulum-v1",
+    steps: int = 20_000,
+    seeds: Sequence[int] = (0, 1, 2, 3, 4),
+    out_dir: str | Path | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    env_kwargs: dict | None = None,
+    engine: str = "auto",
+) -> list[TrainResult]:
+    """The training loop with several seeds side by side, in one process; one TrainResult per seed, in order.
+
+    With out_dir, seed s writes out_dir/seed_<s>/metrics.csv and checkpoint.pt, the same files train() writes (so
+    one of them can be evaluated, plotted, or resumed alone with train(seed=s, out_dir=out_dir/seed_<s>)).
+    resume=True continues every seed exactly from its checkpoint.
+    """
+    seeds = [int(s) for s in seeds]
+    out_dirs = [Path(out_dir) / f"seed_{s}" if out_dir is not None else None for s in seeds]
+    return training_loop(config, env_id, steps, seeds, out_dirs, resume, progress, env_kwargs, engine)
+
+
+def training_loop(
+    config: DDPGConfig | str | None,
+    env_id: str,
+    steps: int,
+    seeds: Sequence[int],
+    out_dirs: Sequence[Path | None],
+    resume: bool = False,
+    progress: bool = True,
+    env_kwargs: dict | None = None,
+    engine: str = "auto",
+) -> list[TrainResult]:
+    """THE loop: N seeds, each with its own env, buffer, noise and learner, advanced one env step at a time."""
     config = preset(config) if isinstance(config, str) else (config or preset("pendulum"))
     env_kwargs = dict(env_kwargs or {})
-    out_dir = Path(out_dir) if out_dir is not None else None
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"train needs distinct seeds, got {list(seeds)}")
+    engine_name = resolve_engine(engine, config)
     torch.set_num_threads(config.torch_threads)
     # Adam's moments for weights whose gradient has died out decay below 1e-38 (denormals), where CPU arithmetic is
     # many times slower; flushing them to zero changes no result we report (benchmarks/speed.py, last table).
     torch.set_flush_denormal(True)
     started = time.perf_counter()
 
-    # Seeding: torch (weights, TD3 noise), a NumPy Generator each for the buffer and the noise, the env, its actions.
+    runs = [start_run(seed, config, env_id, env_kwargs, d) for seed, d in zip(seeds, out_dirs, strict=True)]
+    if resume:
+        resume_runs(runs, config, env_id, env_kwargs)
+    for run in runs:
+        if run.out_dir:
+            run.out_dir.mkdir(parents=True, exist_ok=True)
+            write_metrics(run.out_dir / "metrics.csv", run.metrics)
+    learner = make_engine(engine_name, [run.agent for run in runs])
+    losses = LossMeans(len(runs), runs[0].agent.device)
+    first_step, t0 = runs[0].step, time.perf_counter() - runs[0].elapsed
+    final_returns: list[list[float]] = [[] for _ in runs]
+    bar = progress_bar(config, env_id, seeds, engine_name, steps, first_step, progress)
+    stop = StopOnCtrlC()
+    with stop:
+        for step in range(first_step, steps):
+            # 1. Act: uniform random while warming up, then the policies plus exploration noise.
+            if step < config.learning_starts:
+                actions = [run.env.action_space.sample() for run in runs]
+            else:
+                mu = learner.act(np.stack([run.obs for run in runs])[:, None, :])[:, 0]  # (N, act_dim)
+                actions = [noisy_action(mu[i], run.agent.noise, run.agent.action_low, run.agent.action_high)
+                           for i, run in enumerate(runs)]  # fmt: skip
+                check_finite(actions, step)
+            # 2. Step and store, seed by seed.
+            rows: list[dict] = [{} for _ in runs]
+            for run, action, row in zip(runs, actions, rows):
+                next_obs, reward, terminated, truncated, _ = run.env.step(action)
+                # Pitfall: only `terminated` ends the bootstrap; a time-limit truncation is not terminal,
+                #    and next_obs is the real next observation even on the last step of an episode.
+                run.buffer.add(run.obs, action, reward, next_obs, terminated)
+                run.episode_return += float(reward)
+                run.obs = next_obs  # Pitfall: easy to forget; without it the agent keeps acting on the first obs.
+                if terminated or truncated:
+                    row["episode_return"] = run.end_episode()
+            # 3. Learn: each seed's own batch, stacked (N, B, ...), one update of all N learners.
+            if step + 1 >= config.learning_starts and len(runs[0].buffer) >= config.batch_size:
+                for _ in range(config.updates_per_step):
+                    samples = [run.buffer.sample(config.batch_size) for run in runs]
+                    losses.add(learner.update(Batch(*(torch.stack(field) for field in zip(*samples)))))
+            for run in runs:
+                run.step = step + 1
+            # 4. Evaluate, log, checkpoint.
+            if (config.eval_every and (step + 1) % config.eval_every == 0) or step + 1 == steps:
+                final_returns = evaluate_engine(learner, len(runs), env_id, config.eval_episodes, env_kwargs)
+                for row, returns in zip(rows, final_returns):
+                    row["eval_mean"], row["eval_std"] = float(np.mean(returns)), float(np.std(returns))
+            log_rows(runs, rows, losses, time.perf_counter() - t0, bar)
+            bar.update(1)
+            if stop.requested:
+                break
+            if config.checkpoint_every and (step + 1) % config.checkpoint_every == 0 and step + 1 < steps:
+                save_checkpoints(runs, learner, config, env_id, env_kwargs, time.perf_counter() - t0)
+    bar.close()
+    save_checkpoints(runs, learner, config, env_id, env_kwargs, time.perf_counter() - t0)
+    learner.sync()  # the agents returned hold the trained state
+    for run in runs:
+        run.env.close()
+    done = runs[0].step
+    if done < steps:  # stopped early: no final evaluation
+        final_returns = [[] for _ in runs]
+    if stop.requested:
+        saved = out_dirs[0] if len(runs) == 1 else out_dirs[0] and out_dirs[0].parent
+        print(f"\nInterrupted at step {done}"
+              + (f": checkpoint and metrics saved in {saved}; continue with --resume." if saved else "."))
+    wall = time.perf_counter() - started
+    return [TrainResult(run.agent, run.metrics, final_returns[i], done, wall, run.out_dir, stop.requested, engine_name)
+            for i, run in enumerate(runs)]  # fmt: skip
+
+
+# ----- one seed's side of the loop --------------------------------------------------------------------------------
+
+
+@dataclass
+class Run:
+    """One seed's env, learner, replay buffer and counters."""
+
+    seed: int
+    env: gym.Env
+    agent: DDPGAgent
+    buffer: ReplayBuffer
+    obs: np.ndarray
+    out_dir: Path | None
+    step: int = 0  # env steps done
+    episode: int = 0  # episodes finished
+    episode_return: float = 0.0  # of the episode in progress
+    elapsed: float = 0.0  # training seconds before this call (resume)
+    metrics: list[dict] = field(default_factory=list)  # the rows of metrics.csv
+
+    def end_episode(self) -> float:
+        """Start the next episode; returns the return of the one that ended."""
+        finished, self.episode, self.episode_return = self.episode_return, self.episode + 1, 0.0
+        self.obs, _ = self.env.reset()
+        self.agent.noise.reset()  # Pitfall: OU noise carries state; start every episode from mu.
+        return finished
+
+    def checkpoint_path(self) -> Path:
+        return self.out_dir / "checkpoint.pt"
+
+
+def start_run(seed: int, config: DDPGConfig, env_id: str, env_kwargs: dict, out_dir: Path | None) -> Run:
+    """Seed everything: torch (the weights), a NumPy Generator each for the buffer and the noise, the env and its
+    action sampler, and the seed's own torch Generator for TD3's target noise (it goes on from where torch's global
+    RNG stands after the weights, so one seed here gives the numbers torch's global RNG would)."""
     torch.manual_seed(seed)
     buffer_seed, noise_seed = np.random.SeedSequence(seed).generate_state(2)
     env = make_env(env_id, **env_kwargs)
     env.action_space.seed(seed)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
     agent = DDPGAgent(obs_dim, act_dim, env.action_space.low, env.action_space.high, config, seed=int(noise_seed))
+    agent.generator = torch.Generator(device=agent.device)
+    if agent.device.type == "cpu":
+        agent.generator.set_state(torch.get_rng_state())
+    else:
+        agent.generator.manual_seed(seed)
     buffer = ReplayBuffer(config.buffer_size, obs_dim, act_dim, seed=int(buffer_seed), device=str(agent.device))
-    obs, _ = env.reset(seed=seed)
-    loop = {"step": 0, "episode": 0, "episode_return": 0.0, "elapsed": 0.0}
-    metrics: list[dict] = []
-    checkpoint = out_dir / "checkpoint.pt" if out_dir else None
-    if resume:
-        if checkpoint is None or not checkpoint.exists():
-            raise FileNotFoundError(f"resume: no checkpoint at {checkpoint}; train without --resume first")
-        env, obs, loop, metrics = _restore(checkpoint, agent, buffer, env, config, env_id, env_kwargs)
-    if out_dir:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        _write_metrics(out_dir / "metrics.csv", metrics)
-
-    def save() -> None:
-        if checkpoint:
-            _save_checkpoint(checkpoint, agent, buffer, env, obs, loop, metrics, config, env_id, env_kwargs)
-
-    sums = {"critic_loss": 0.0, "actor_loss": 0.0, "mean_q": 0.0}  # summed since the last metrics row
-    counts = {"critic_loss": 0, "actor_loss": 0, "mean_q": 0}
-    first_step, t0 = loop["step"], time.perf_counter() - loop["elapsed"]
-    final_returns: list[float] = []
-    bar = tqdm(
-        total=steps,
-        initial=first_step,
-        disable=not progress,
-        unit="step",
-        dynamic_ncols=True,
-        desc=f"{config.algo} {env_id} seed {seed}",
-    )
-    stop = _StopOnCtrlC()
-    with stop:
-        for step in range(first_step, steps):
-            # 1. Act: uniform random while warming up, then the policy plus exploration noise.
-            if step < config.learning_starts:
-                action = env.action_space.sample()
-            else:
-                action = agent.act(obs, explore=True)
-                if not np.all(np.isfinite(action)):
-                    raise ValueError(f"step {step}: the actor produced a non-finite action {action}: training has "
-                                     "diverged (try lower learning rates); the last checkpoint and metrics are kept")
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            # 2. Store. Pitfall: only `terminated` ends the bootstrap; a time-limit truncation is not terminal,
-            #    and next_obs is the real next observation even on the last step of an episode.
-            buffer.add(obs, action, reward, next_obs, terminated)
-            loop["episode_return"] += float(reward)
-            obs = next_obs  # Pitfall: easy to forget; without it the agent keeps acting on the first observation.
-            row: dict = {}
-            if terminated or truncated:
-                loop["episode"] += 1
-                row["episode_return"] = loop["episode_return"]
-                bar.set_postfix_str(f"return {loop['episode_return']:.0f}" + _eval_note(metrics))
-                obs, _ = env.reset()
-                agent.noise.reset()  # Pitfall: OU noise carries state; start every episode from mu.
-                loop["episode_return"] = 0.0
-            # 3. Learn.
-            if step + 1 >= config.learning_starts and len(buffer) >= config.batch_size:
-                for _ in range(config.updates_per_step):
-                    info = agent.update(buffer.sample(config.batch_size))
-                    for key, value in info.items():
-                        if not torch.isnan(value):
-                            sums[key] += value
-                            counts[key] += 1
-            loop["step"] = step + 1
-            # 4. Evaluate, log, checkpoint.
-            if (config.eval_every and loop["step"] % config.eval_every == 0) or loop["step"] == steps:
-                final_returns = evaluate(agent, env_id, config.eval_episodes, env_kwargs=env_kwargs)
-                row["eval_mean"], row["eval_std"] = float(np.mean(final_returns)), float(np.std(final_returns))
-            if row:
-                loop["elapsed"] = time.perf_counter() - t0
-                row.update(step=loop["step"], episode=loop["episode"], time_s=round(loop["elapsed"], 3))
-                for key in sums:
-                    if counts[key]:
-                        row[key] = float(sums[key] / counts[key])
-                    sums[key], counts[key] = 0.0, 0
-                metrics.append(row)
-                if out_dir:
-                    _append_metrics(out_dir / "metrics.csv", row)
-            bar.update(1)
-            if stop.requested:
-                break
-            if config.checkpoint_every and loop["step"] % config.checkpoint_every == 0 and loop["step"] < steps:
-                loop["elapsed"] = time.perf_counter() - t0
-                save()
-    bar.close()
-    loop["elapsed"] = time.perf_counter() - t0
-    save()
-    env.close()
-    if loop["step"] < steps:  # stopped early: no final evaluation
-        final_returns = []
-    if stop.requested:
-        print(
-            f"\nInterrupted at step {loop['step']}: checkpoint and metrics saved in {out_dir}; continue with --resume."
-            if out_dir
-            else f"\nInterrupted at step {loop['step']}."
-        )
-    return TrainResult(
-        agent, metrics, final_returns, loop["step"], time.perf_counter() - started, out_dir, stop.requested
-    )
+    return Run(seed, env, agent, buffer, env.reset(seed=seed)[0], out_dir)
 
 
-def _eval_note(metrics: list[dict]) -> str:
-    last = next((r for r in reversed(metrics) if "eval_mean" in r), None)
-    return f", eval {last['eval_mean']:.0f}" if last else ""
+def resume_runs(runs: list[Run], config: DDPGConfig, env_id: str, env_kwargs: dict) -> None:
+    """Put each run's checkpoint back into it; all must stand at the same step."""
+    for run in runs:
+        path = run.checkpoint_path() if run.out_dir else None
+        if path is None or not path.exists():
+            raise FileNotFoundError(f"resume: no checkpoint at {path}; train without --resume first")
+        state = checkpoint.load(path)
+        checkpoint.check_fits(state, config, env_id, env_kwargs, path)
+        run.env, run.obs = checkpoint.restore(state, run.agent, run.buffer, run.env, run.agent.generator, path)
+        run.step, run.episode, run.episode_return = state.step, state.episode, state.episode_return
+        run.elapsed, run.metrics = state.elapsed, list(state.metrics)
+    if len({run.step for run in runs}) > 1:
+        raise CheckpointError("resume: the seeds' checkpoints stand at different steps "
+                              f"({', '.join(f'seed {r.seed}: {r.step}' for r in runs)}); resume them one at a time")
 
 
-class _StopOnCtrlC:
+def save_checkpoints(
+    runs: list[Run], learner: Engine, config: DDPGConfig, env_id: str, env_kwargs: dict, elapsed: float
+) -> None:
+    """Each run's TrainState to its out_dir/checkpoint.pt (runs without an out_dir are not saved)."""
+    if not any(run.out_dir for run in runs):
+        return
+    for run, agent in zip(runs, learner.sync()):
+        if run.out_dir:
+            checkpoint.save(run.checkpoint_path(), TrainState(
+                env_id=env_id, env_kwargs=env_kwargs, config=config.to_dict(), obs_dim=agent.obs_dim,
+                act_dim=agent.act_dim, action_low=agent.action_low, action_high=agent.action_high,
+                agent=agent.state_dict(), buffer=run.buffer.state_dict(), torch_rng=agent.generator.get_state(),
+                env_state=checkpoint.pickle_env(run.env), obs=run.obs, step=run.step, episode=run.episode,
+                episode_return=run.episode_return, elapsed=elapsed, metrics=list(run.metrics),
+            ))  # fmt: skip
+
+
+# ----- bookkeeping -------------------------------------------------------------------------------------------------
+
+
+class LossMeans:
+    """Per seed, the sum and count of each loss since that seed's last metrics row. NaN values (the actor loss on
+    TD3's steps without an actor update) are not counted."""
+
+    KEYS = ("critic_loss", "actor_loss", "mean_q")
+
+    def __init__(self, n: int, device: torch.device):
+        self.sums = {key: torch.zeros(n, device=device) for key in self.KEYS}
+        self.counts = {key: torch.zeros(n, dtype=torch.long, device=device) for key in self.KEYS}
+
+    def add(self, info: dict[str, torch.Tensor]) -> None:
+        """info: each loss per seed, (N,)."""
+        for key, value in info.items():
+            ok = ~torch.isnan(value)
+            self.sums[key] += torch.where(ok, value, 0.0)
+            self.counts[key] += ok
+
+    def take(self, i: int) -> dict[str, float]:
+        """Seed i's means since its last row (losses with no value are left out), and start again from zero."""
+        means = {}
+        for key in self.KEYS:
+            if self.counts[key][i]:
+                means[key] = float(self.sums[key][i] / self.counts[key][i])
+            self.sums[key][i], self.counts[key][i] = 0.0, 0
+        return means
+
+
+def log_rows(runs: list[Run], rows: list[dict], losses: LossMeans, elapsed: float, bar: tqdm) -> None:
+    """Complete every non-empty row (an episode ended and/or an evaluation ran) and append it to metrics.csv."""
+    for i, (run, row) in enumerate(zip(runs, rows)):
+        if not row:
+            continue
+        row.update(step=run.step, episode=run.episode, time_s=round(elapsed, 3), **losses.take(i))
+        run.metrics.append(row)
+        if run.out_dir:
+            append_metrics(run.out_dir / "metrics.csv", row)
+    ended = [row["episode_return"] for row in rows if "episode_return" in row]
+    if ended:
+        evals = [row.get("eval_mean") for row in reversed(runs[0].metrics) if "eval_mean" in row]
+        bar.set_postfix_str(f"return {np.mean(ended):.0f}" + (f", eval {evals[0]:.0f}" if evals else ""))
+
+
+def evaluate_engine(learner: Engine, n: int, env_id: str, episodes: int, env_kwargs: dict) -> list[list[float]]:
+    """evaluate() for the engine's N policies at once: each plays the same `episodes` fixed episodes (episode j
+    reset with EVAL_SEED + j), all N * episodes of them side by side. Returns one list of returns per seed."""
+
+    def policy(obs: np.ndarray) -> np.ndarray:  # (N * episodes, obs_dim) -> one forward for every episode
+        return learner.act(obs.reshape(n, episodes, -1)).reshape(n * episodes, -1)
+
+    seeds = [EVAL_SEED + j for _ in range(n) for j in range(episodes)]
+    return play_episodes(env_id, seeds, policy, env_kwargs).returns.reshape(n, episodes).tolist()
+
+
+def check_finite(actions: list[np.ndarray], step: int) -> None:
+    bad = [a for a in actions if not np.all(np.isfinite(a))]
+    if bad:
+        raise ValueError(f"step {step}: the actor produced a non-finite action {bad[0]}: training has diverged "
+                         "(try lower learning rates); the last checkpoint and metrics are kept")
+
+
+def progress_bar(config: DDPGConfig, env_id: str, seeds: Sequence[int], engine: str, steps: int, first: int,
+                 progress: bool) -> tqdm:  # fmt: skip
+    which = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {','.join(map(str, seeds))}"
+    return tqdm(total=steps, initial=first, disable=not progress, unit="step", dynamic_ncols=True,
+                desc=f"{config.algo} {env_id} {which} ({engine} engine)")  # fmt: skip
+
+
+class StopOnCtrlC:
     """The first Ctrl-C asks the loop to stop after the current step (so a checkpoint is consistent);
     a second one interrupts at once. Only active in the main thread."""
 
@@ -293,135 +395,33 @@ class _StopOnCtrlC:
         return False
 
 
-# ----- metrics.csv -----------------------------------------------------------------------------------------------
+# ----- the notebooks' reference runs (ddpg_ref.studies) -----------------------------------------------------------
 
 
-def _write_metrics(path: Path, rows: list[dict]) -> None:
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, METRIC_FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
+def start_values(agent: DDPGAgent, env_id: str, episodes: int, env_kwargs: dict | None = None) -> dict[str, float]:
+    """The greedy policy from `episodes` fixed start states s0 (the evaluation's seeds): its mean return, the mean of
+    the (first) critic's Q(s0, mu(s0)), and the mean measured discounted return G0 = sum_t gamma^t r_t."""
+    seeds = [EVAL_SEED + i for i in range(episodes)]
+    played = play_episodes(env_id, seeds, agent.act, env_kwargs, gamma=agent.config.gamma, record=True)
+    with torch.no_grad():
+        s0 = torch.as_tensor(np.stack([o[0] for o in played.observations]), device=agent.device)  # (E, obs_dim)
+        q0 = agent.critic(s0, agent.actor(s0)).reshape(-1).cpu().numpy()  # (E,)
+    return {"eval_mean": float(played.returns.mean()), "q0": float(q0.mean()), "g0": float(played.discounted.mean())}
 
 
-def _append_metrics(path: Path, row: dict) -> None:
-    with open(path, "a", newline="") as f:
-        csv.DictWriter(f, METRIC_FIELDS).writerow(row)
+def train_study(name: str, settings: dict):
+    """ddpg_ref.studies.seed_runs' runs, trained here: the stacked engine with `settings` (studies.settings_of),
+    and each seed's final greedy return, Q(s0, mu(s0)) and discounted return measured by start_values."""
+    from ddpg_ref.studies import SeedRuns
 
-
-# ----- checkpoints -----------------------------------------------------------------------------------------------
-
-
-def _save_checkpoint(
-    path: Path,
-    agent: DDPGAgent,
-    buffer: ReplayBuffer,
-    env: gym.Env,
-    obs: np.ndarray,
-    loop: dict,
-    metrics: list[dict],
-    config: DDPGConfig,
-    env_id: str,
-    env_kwargs: dict,
-    torch_rng: torch.Tensor | None = None,
-) -> None:
-    """Write atomically (temp file, then rename) so an interrupted save never leaves a corrupt checkpoint.
-
-    torch_rng: the torch RNG state to store (default: the global one; multiseed.py passes each seed's own)."""
-    try:
-        env_state = pickle.dumps(env)  # the env mid-episode (its state and RNG), for an exact resume
-    except Exception:  # some envs cannot be pickled; resume then starts a fresh episode
-        env_state = None
-    payload = {
-        "format": CHECKPOINT_FORMAT,
-        "version": CHECKPOINT_VERSION,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "config": config.to_dict(),
-        "obs_dim": agent.obs_dim,
-        "act_dim": agent.act_dim,
-        "action_low": agent.action_low,
-        "action_high": agent.action_high,
-        "agent": agent.state_dict(),
-        "buffer": buffer.state_dict(),
-        "torch_rng": torch.get_rng_state() if torch_rng is None else torch_rng,
-        "env_state": env_state,
-        "obs": obs,
-        "loop": dict(loop),
-        "metrics": list(metrics),
-    }
-    tmp = path.with_suffix(".tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
-
-
-def read_checkpoint(path: str | Path) -> dict:
-    """Load a checkpoint file, with a clear CheckpointError if it is missing, corrupt or not ours.
-
-    Checkpoints hold pickled Python objects: only load files you made or trust.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint file at {path}")
-    try:
-        with open(path, "rb") as f:
-            payload = torch.load(io.BytesIO(f.read()), map_location="cpu", weights_only=False)
-    except Exception as e:
-        raise CheckpointError(f"{path} is corrupt or not a ddpg_ref checkpoint ({type(e).__name__}: {e})") from None
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"{path} is not a ddpg_ref checkpoint (no '{CHECKPOINT_FORMAT}' marker)")
-    if payload.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(
-            f"{path} has checkpoint version {payload.get('version')}, this code reads version {CHECKPOINT_VERSION}"
-        )
-    return payload
-
-
-def load_agent(path: str | Path, device: str = "auto") -> tuple[DDPGAgent, dict]:
-    """The trained agent in a checkpoint, ready to act, and the checkpoint's metadata (env_id, config, ...)."""
-    payload = read_checkpoint(path)
-    try:
-        config = DDPGConfig.from_dict(payload["config"]).replace(device=device)
-        agent = DDPGAgent(payload["obs_dim"], payload["act_dim"], payload["action_low"], payload["action_high"], config)
-        agent.load_state_dict(payload["agent"], weights_only=True)
-    except (KeyError, RuntimeError, ValueError) as e:
-        raise CheckpointError(f"{path}: the saved agent does not load ({type(e).__name__}: {e})") from None
-    meta = {k: payload[k] for k in ("env_id", "env_kwargs", "config", "loop")}
-    return agent, meta
-
-
-def _restore(
-    path: Path, agent: DDPGAgent, buffer: ReplayBuffer, env: gym.Env, config: DDPGConfig, env_id: str, env_kwargs: dict
-):
-    """Put the saved state back into freshly built objects; refuse a checkpoint from another env or config."""
-    payload = read_checkpoint(path)
-    if payload["env_id"] != env_id or payload["env_kwargs"] != env_kwargs:
-        raise CheckpointError(
-            f"{path} was trained on {payload['env_id']} {payload['env_kwargs'] or ''}, "
-            f"not on {env_id} {env_kwargs or ''}; use another --out directory"
-        )
-    saved = DDPGConfig.from_dict(payload["config"])
-    if saved != config:
-        diff = {
-            k: (v, getattr(config, k))
-            for k, v in saved.to_dict().items()
-            if k != "name" and getattr(config, k) != getattr(saved, k)
-        }
-        raise CheckpointError(
-            f"{path} was trained with a different config (saved vs now: {diff}); "
-            "resume with the same preset and options"
-        )
-    try:
-        agent.load_state_dict(payload["agent"])
-        buffer.load_state_dict(payload["buffer"])
-    except (KeyError, RuntimeError, ValueError) as e:
-        raise CheckpointError(f"{path}: the saved agent does not fit this env ({type(e).__name__}: {e})") from None
-    torch.set_rng_state(payload["torch_rng"])
-    obs = payload["obs"]
-    if payload["env_state"] is not None:
-        env.close()
-        env = pickle.loads(payload["env_state"])
-    else:
-        warnings.warn(f"{env_id} could not be saved mid-episode; the resumed run starts a new episode", stacklevel=3)
-        obs, _ = env.reset()
-        agent.noise.reset()
-    return env, obs, dict(payload["loop"]), list(payload["metrics"])
+    config = DDPGConfig.from_dict(settings["config"])
+    started = time.perf_counter()
+    results = train_seeds(config, env_id=settings["env"], steps=settings["steps"], seeds=settings["seeds"],
+                          progress=False, env_kwargs=settings["env_kwargs"], engine="stacked")  # fmt: skip
+    curves = {seed: rows_to_columns(r.metrics) for seed, r in zip(settings["seeds"], results)}
+    finals = {seed: start_values(r.agent, settings["env"], config.eval_episodes, settings["env_kwargs"])
+              for seed, r in zip(settings["seeds"], results)}  # fmt: skip
+    seconds = time.perf_counter() - started
+    source = (f"{name}: {len(settings['seeds'])} seeds x {settings['steps']} steps of the reference ({config.algo}), "
+              f"trained here in {seconds:.0f} s")
+    return SeedRuns(name, settings, curves, finals, source)

@@ -29,9 +29,9 @@ def manifest(tmp_path, monkeypatch):
 @pytest.fixture(scope="module")
 def trained():
     """The tiny entry's CI runs, trained here (2 seeds x 250 steps)."""
-    from ddpg_ref.multiseed import train_runs
+    from ddpg_ref.train import train_study
 
-    return train_runs("tiny", studies.resolve_entry(ENTRY, "ci"))
+    return train_study("tiny", studies.resolve_entry(ENTRY, "ci"))
 
 
 def test_an_entry_resolves_per_budget():
@@ -67,7 +67,7 @@ def test_trained_runs_have_a_curve_and_finals_per_seed(trained):
 
 def test_finals_are_measured_on_the_evaluation_episodes(trained):
     from ddpg_ref.agent import DDPGAgent
-    from ddpg_ref.multiseed import start_values
+    from ddpg_ref.train import start_values
 
     agent = DDPGAgent(3, 1, [-2.0], [2.0], CI_CONFIG, seed=0)
     values = start_values(agent, "Pendulum-v1", 3)
@@ -80,7 +80,7 @@ def test_precomputed_runs_are_read_back_and_their_settings_checked(trained, tmp_
     assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file()) == [
         "tiny/finals.json", "tiny/run.json", "tiny/seed_3/metrics.csv", "tiny/seed_4/metrics.csv"]
     monkeypatch.setattr(studies, "RESULTS", tmp_path)
-    monkeypatch.setitem(sys.modules, "ddpg_ref.multiseed", None)  # as in the student bundle: the import fails
+    monkeypatch.setitem(sys.modules, "ddpg_ref.train", None)  # as in the student bundle: the import fails
     runs = studies.seed_runs("tiny", CI_CONFIG, steps=250, seeds=[3, 4])
     assert "PRECOMPUTED" in runs.source and "DIFFER" not in runs.source
     assert runs.finals == trained.finals

@@ -293,11 +293,15 @@ def test_ctrl_c_saves_checkpoint_and_metrics(tmp_path):
     assert "Interrupted at step" in output and "--resume" in output
     agent, meta = load_agent(out / "checkpoint.pt")
     rows = list(csv.DictReader((out / "metrics.csv").read_text().splitlines()))
-    assert meta["loop"]["step"] >= int(rows[-1]["step"]) >= 400
+    assert meta["step"] >= int(rows[-1]["step"]) >= 400
 
 
-def test_nan_action_stops_training_with_a_clear_error(tmp_path, monkeypatch):
+@pytest.mark.parametrize("engine", ["plain", "stacked"])
+def test_nan_action_stops_training_with_a_clear_error(tmp_path, monkeypatch, engine):
+    from ddpg_ref.stacked import StackedDDPG
+
     monkeypatch.setattr(DDPGAgent, "act", lambda self, obs, explore=False: np.full(1, np.nan, np.float32))
+    monkeypatch.setattr(StackedDDPG, "act", lambda self, obs: np.full((*obs.shape[:2], 1), np.nan, np.float32))
     with pytest.raises(ValueError, match="non-finite action"):
-        train(TINY, "Pendulum-v1", steps=300, seed=0, out_dir=tmp_path, progress=False)
+        train(TINY, "Pendulum-v1", steps=300, seed=0, out_dir=tmp_path, progress=False, engine=engine)
     assert (tmp_path / "metrics.csv").exists()

@@ -1,17 +1,22 @@
-"""ddpg_ref.multiseed: N seeds trained at once with stacked networks behave like N separate train() runs.
+"""The training loop's two engines (ddpg_ref/engines.py): the plain one (N autograd DDPGAgents) and the stacked one
+(ddpg_ref/stacked.py: N seeds' networks stacked, gradients by hand) give the same runs, and N seeds side by side give
+the runs of N single seeds.
 
-A batched matmul may add its products in another order than a plain one, so a stacked seed matches its single
-run to float rounding, not bit for bit; RL amplifies such differences over time, so runs are compared over a few
-hundred steps only (by 400 steps the gap has grown from ~1e-7 to ~1e-5 in the weights; later it can be anything).
+The plain engine with N seeds is exactly N single runs, bit for bit. A batched matmul may add its products in
+another order than a plain one, so a stacked seed matches its single run to float rounding, not bit for bit; RL
+amplifies such differences over time, so runs are compared over a few hundred steps only (by 400 steps the gap has
+grown from ~1e-7 to ~1e-5 in the weights; later it can be anything).
 """
 
 import numpy as np
 import pytest
 import torch
 
-from ddpg_ref import Batch, DDPGAgent, ReplayBuffer, load_agent, preset, train, with_algo
+from ddpg_ref import Batch, DDPGAgent, ReplayBuffer, load_agent, preset, train, train_seeds, with_algo
 from ddpg_ref.__main__ import main as cli
-from ddpg_ref.multiseed import FlatAdam, StackedDDPG, flat_views, parse_seeds, train_seeds
+from ddpg_ref.__main__ import parse_seeds
+from ddpg_ref.engines import resolve_engine
+from ddpg_ref.stacked import FlatAdam, StackedDDPG, flat_views
 
 TINY = preset(
     "pendulum", hidden=(32, 32), batch_size=32, learning_starts=100, eval_every=100, eval_episodes=2, checkpoint_every=0
@@ -112,19 +117,72 @@ def test_stacked_forward_and_update_match_separate_agents(algo):
         assert copy.updates == agent.updates == 2
 
 
+def assert_identical_runs(a, b, extra_rows_at: tuple[int, ...] = ()) -> None:
+    """Bit for bit: every weight and target, the final returns, and the metrics but the clock. b may hold extra rows
+    at the steps extra_rows_at (a resumed run: the first call's final evaluation); the loss means of the row after
+    one differ then, as they average over fewer updates, so only returns are compared."""
+    for x, y in zip(
+        [a.agent.actor, a.agent.actor_target] + a.agent.critics + a.agent.critic_targets,
+        [b.agent.actor, b.agent.actor_target] + b.agent.critics + b.agent.critic_targets,
+        strict=True,
+    ):
+        for p, q in zip(x.parameters(), y.parameters(), strict=True):
+            assert torch.equal(p, q)
+    keys = {"step", "episode", "episode_return", "eval_mean", "eval_std"}
+    keys |= set() if extra_rows_at else {"critic_loss", "actor_loss", "mean_q"}
+    rows_b = [r for r in b.metrics if r["step"] not in extra_rows_at or "episode_return" in r]
+    assert len(b.metrics) - len(rows_b) == len(extra_rows_at)
+    assert [{k: v for k, v in r.items() if k in keys} for r in a.metrics] == [
+        {k: v for k, v in r.items() if k in keys} for r in rows_b
+    ]
+    assert a.final_returns == b.final_returns and a.steps == b.steps and a.agent.updates == b.agent.updates
+
+
 @pytest.mark.parametrize("algo", ["ddpg", "td3"])
-def test_a_stacked_seed_behaves_like_a_single_run_with_that_seed(algo):
+def test_the_two_engines_give_the_same_runs(algo):
     config = with_algo(TINY, algo)
-    stacked = train_seeds(config, "Pendulum-v1", steps=300, seeds=[1, 2], progress=False)
-    for seed, result in zip([1, 2], stacked):
-        assert_same_run(train(config, "Pendulum-v1", steps=300, seed=seed, progress=False), result)
+    stacked = train_seeds(config, "Pendulum-v1", steps=300, seeds=[1, 2], progress=False, engine="stacked")
+    plain = train_seeds(config, "Pendulum-v1", steps=300, seeds=[1, 2], progress=False, engine="plain")
+    assert [r.engine for r in stacked + plain] == ["stacked"] * 2 + ["plain"] * 2
+    for p, s in zip(plain, stacked):
+        assert_same_run(p, s)
 
 
-def test_one_stacked_seed_equals_the_single_run():
-    (stacked,) = train_seeds(TINY, "Pendulum-v1", steps=200, seeds=[5], progress=False)
-    single = train(TINY, "Pendulum-v1", steps=200, seed=5, progress=False)
+@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+def test_n_plain_seeds_side_by_side_are_n_single_runs_bit_for_bit(algo):
+    config = with_algo(TINY, algo)
+    together = train_seeds(config, "Pendulum-v1", steps=250, seeds=[4, 1], progress=False, engine="plain")
+    for seed, result in zip([4, 1], together):
+        assert_identical_runs(
+            train(config, "Pendulum-v1", steps=250, seed=seed, progress=False, engine="plain"), result
+        )
+
+
+def test_one_stacked_seed_equals_the_single_plain_run():
+    (stacked,) = train_seeds(TINY, "Pendulum-v1", steps=200, seeds=[5], progress=False, engine="stacked")
+    single = train(TINY, "Pendulum-v1", steps=200, seed=5, progress=False, engine="plain")
     assert_same_run(single, stacked)
     assert_same_weights(single.agent.actor, stacked.agent.actor, atol=1e-6)
+
+
+def test_the_fast_engine_is_the_default_and_a_bad_name_is_refused():
+    assert resolve_engine("auto", TINY) == "stacked" == train(TINY, steps=5, progress=False).engine
+    assert resolve_engine("plain", with_algo(TINY, "td3")) == "plain"
+    with pytest.raises(ValueError, match="unknown engine 'fast'"):
+        train(TINY, steps=5, progress=False, engine="fast")
+
+
+@pytest.mark.parametrize("engine", ["plain", "stacked"])
+@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+def test_several_seeds_resume_exactly(tmp_path, engine, algo):
+    config = with_algo(TINY.replace(checkpoint_every=100), algo)
+    straight = train_seeds(config, "Pendulum-v1", steps=260, seeds=[0, 3], progress=False, engine=engine)
+    train_seeds(config, "Pendulum-v1", steps=130, seeds=[0, 3], out_dir=tmp_path, progress=False, engine=engine)
+    resumed = train_seeds(config, "Pendulum-v1", steps=260, seeds=[0, 3], out_dir=tmp_path, resume=True,
+                          progress=False, engine=engine)  # fmt: skip
+    for a, b in zip(straight, resumed):
+        assert_identical_runs(a, b, extra_rows_at=(130,))
+    assert len((tmp_path / "seed_3" / "metrics.csv").read_text().splitlines()) == 1 + len(resumed[1].metrics)
 
 
 def test_stacked_seeds_differ_from_each_other():
@@ -140,7 +198,7 @@ def test_stacked_checkpoint_resumes_as_a_single_run(tmp_path):
     # Each seed's checkpoint holds what train(seed=s) would have saved: weights, Adam moments, buffer, env, RNGs.
     train_seeds(TINY, "Pendulum-v1", steps=250, seeds=[0, 3], out_dir=tmp_path, progress=False)
     agent, meta = load_agent(tmp_path / "seed_3" / "checkpoint.pt")
-    assert meta["loop"]["step"] == 250
+    assert meta["step"] == 250
     resumed = train(TINY, "Pendulum-v1", steps=300, seed=3, out_dir=tmp_path / "seed_3", resume=True, progress=False)
     straight = train(TINY, "Pendulum-v1", steps=300, seed=3, progress=False)
     assert_same_weights(straight.agent.actor, resumed.agent.actor)
@@ -158,9 +216,11 @@ def test_cli_train_seeds(tmp_path, capsys):
     for s in (0, 2):
         assert {"metrics.csv", "checkpoint.pt"} <= {p.name for p in (out / f"seed_{s}").iterdir()}
     printed = capsys.readouterr().out
-    assert "seed 2: final evaluation" in printed and "Mean over 2 seeds" in printed
+    assert "seed 2: Final evaluation" in printed and "Mean over 2 seeds" in printed and "stacked engine" in printed
+    assert cli(args[:1] + ["--steps", "300"] + args[3:] + ["--seeds", "0,2", "--resume", "--engine", "stacked"]) == 0
+    assert "300 steps x 2 seed(s)" in capsys.readouterr().out
     assert cli(args + ["--seeds", "0-1", "--resume"]) == 2
-    assert "--resume works one seed at a time" in capsys.readouterr().err
+    assert "no checkpoint" in capsys.readouterr().err
     assert cli(args + ["--seeds", "1,1"]) == 2
     with pytest.raises(SystemExit):
         cli(args + ["--seeds", "0-1", "--seed", "3"])
