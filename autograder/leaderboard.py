@@ -36,20 +36,13 @@ TIMEOUT = 480.0  # seconds: Gradescope's half vCPU trains the answer key's loop 
 
 def greedy_returns(m, agent, episodes: int = EVAL_EPISODES, seed: int = EVAL_SEED) -> list[float]:
     """Returns of the student's noiseless policy (m.select_action) from fixed start states, all episodes side by side
-    (every agent is compared on the same starts: env i is reset with seed + i)."""
-    import gymnasium as gym
+    (every agent is compared on the same starts: episode i is reset with seed + i)."""
+    from ddpg_ref.rollout import play_episodes
 
-    envs = [gym.make(ENV_ID) for _ in range(episodes)]
-    observations = [env.reset(seed=seed + i)[0] for i, env in enumerate(envs)]
-    returns, running = np.zeros(episodes), np.ones(episodes, dtype=bool)
-    while running.any():
-        for i in np.flatnonzero(running):
-            observations[i], reward, terminated, truncated, _ = envs[i].step(m.select_action(agent, observations[i]))
-            returns[i] += reward
-            running[i] = not (terminated or truncated)
-    for env in envs:
-        env.close()
-    return returns.tolist()
+    def policy(observations: np.ndarray) -> np.ndarray:  # (episodes, obs_dim) -> (episodes, act_dim)
+        return np.stack([np.asarray(m.select_action(agent, obs)) for obs in observations])
+
+    return play_episodes(ENV_ID, [seed + i for i in range(episodes)], policy).returns.tolist()
 
 
 @graded("ex07", 0, f"leaderboard: your DDPG on {ENV_ID}, {STEPS} steps, seed {SEED} (0 points)", timeout=TIMEOUT,

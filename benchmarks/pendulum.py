@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from benchmarks import write_table
-from ddpg_ref import preset, train, with_algo
+from ddpg_ref import preset, train
 
 SOLVED = -200.0
 
@@ -42,7 +42,7 @@ def main() -> None:
     parser.add_argument("--name", default=None, help="results file name (default: from env and algo)")
     args = parser.parse_args()
 
-    config = with_algo(preset(args.preset), args.algo).replace(eval_every=args.eval_every, eval_episodes=20)
+    config = preset(args.preset, args.algo, eval_every=args.eval_every, eval_episodes=20)
     rows = []
     for seed in args.seeds:
         t0 = time.perf_counter()

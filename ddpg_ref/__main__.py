@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
+from ddpg_ref.config import PRESETS, DDPGConfig, preset
 
 
 def parse_value(text: str):
@@ -55,7 +55,7 @@ def build_config(args: argparse.Namespace) -> DDPGConfig:
     overrides = parse_pairs(args.set, "--set")
     if "hidden" in overrides and isinstance(overrides["hidden"], int):
         overrides["hidden"] = (overrides["hidden"],)
-    return with_algo(preset(args.preset), args.algo).replace(**overrides)
+    return preset(args.preset, args.algo, **overrides)
 
 
 def cmd_train(args: argparse.Namespace) -> int:

@@ -67,12 +67,15 @@ class DDPGAgent:
         *,
         actor: nn.Module | None = None,
         critics: list[nn.Module] | None = None,
+        actor_target: nn.Module | None = None,
+        critic_targets: list[nn.Module] | None = None,
         actor_optimizer: torch.optim.Optimizer | None = None,
         critic_optimizer: torch.optim.Optimizer | None = None,
         generator: torch.Generator | None = None,
     ):
-        """Networks and optimisers are built from the config unless given (given networks are used as they are;
-        the targets are copies of them). generator: the torch RNG of TD3's target noise (default: torch's global)."""
+        """Networks, targets and optimisers are built from the config unless given (given ones are used as they are;
+        targets not given start as copies of the networks). generator: the torch RNG of TD3's target noise (default:
+        torch's global one)."""
         self.config = config = config or DDPGConfig()
         self.device = resolve_device(config.device)
         self.obs_dim, self.act_dim = int(obs_dim), int(act_dim)
@@ -89,12 +92,17 @@ class DDPGAgent:
         if len(self.critics) != n_critics:
             raise ValueError(f"DDPGAgent: the config asks for {n_critics} critic(s), {len(self.critics)} were given")
         # Target networks start as exact copies and are only ever moved by soft_update, never by an optimiser.
-        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critic_targets = [copy.deepcopy(c).requires_grad_(False) for c in self.critics]
-        self.actor_optimizer = actor_optimizer or make_adam(self.actor.parameters(), config.actor_lr)
-        self.critic_optimizer = critic_optimizer or make_adam(
-            [p for c in self.critics for p in c.parameters()], config.critic_lr, config.critic_weight_decay
-        )
+        if actor_target is None:
+            actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        if critic_targets is None:
+            critic_targets = [copy.deepcopy(c).requires_grad_(False) for c in self.critics]
+        self.actor_target, self.critic_targets = actor_target, critic_targets
+        if actor_optimizer is None:
+            actor_optimizer = make_adam(self.actor.parameters(), config.actor_lr)
+        if critic_optimizer is None:
+            critic_params = [p for c in self.critics for p in c.parameters()]
+            critic_optimizer = make_adam(critic_params, config.critic_lr, config.critic_weight_decay)
+        self.actor_optimizer, self.critic_optimizer = actor_optimizer, critic_optimizer
         self.noise = make_noise(config, act_dim, seed)
         self.updates = 0  # critic updates done so far
         self.generator = generator

@@ -168,11 +168,13 @@ PRESETS: dict[str, DDPGConfig] = {
 }
 
 
-def preset(name: str = "pendulum", **overrides) -> DDPGConfig:
-    """The named preset, with optional field overrides: preset("pendulum", batch_size=64)."""
+def preset(name: str = "pendulum", algo: str | None = None, **overrides) -> DDPGConfig:
+    """The named preset, as an algorithm of ALGORITHMS if algo is given, with optional field overrides:
+    preset("pendulum", "td3", batch_size=64). The one way a preset, an algorithm and changes make a config."""
     if name not in PRESETS:
         raise ValueError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
-    return PRESETS[name].replace(**overrides) if overrides else PRESETS[name]
+    config = with_algo(PRESETS[name], algo) if algo is not None else PRESETS[name]
+    return config.replace(**overrides) if overrides else config
 
 
 def with_algo(config: DDPGConfig, algo: str) -> DDPGConfig:

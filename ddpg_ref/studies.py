@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_ref.config import DDPGConfig, preset, with_algo
+from ddpg_ref.config import DDPGConfig, preset
 
 ROOT = Path(__file__).resolve().parent.parent  # the course repository, or the student bundle
 MANIFEST = ROOT / "notebooks" / "reference_runs.json"
@@ -80,7 +80,7 @@ def resolve_entry(entry: dict, budget: str = "default") -> dict:
         ci = entry.get("ci", {})
         steps, seeds = ci.get("steps", steps), ci.get("seeds", seeds)
         changes.update(ci.get("set", {}))
-    config = with_algo(preset(entry.get("preset", "pendulum")), entry.get("algo", "ddpg")).replace(**changes)
+    config = preset(entry.get("preset", "pendulum"), entry.get("algo", "ddpg"), **changes)
     return settings_of(config, entry.get("env", "Pendulum-v1"), steps, seeds, entry.get("env_kwargs"))
 
 

@@ -69,30 +69,21 @@ def probe_weight_set(seed: int, act_dim: int = 1) -> dict:
             "actor_target": probe_weights(actor, seed + 2), "critic_target": probe_weights(critic, seed + 3)}
 
 
-def bare_ref_agent(config: DDPGConfig):
-    """A ddpg_ref DDPGAgent whose networks and optimisers the caller replaces (its own fused Adams, slow to make the
-    first time in a process, are not built)."""
-    from ddpg_ref import agent
+def holding(config: DDPGConfig, actor, critics: list, actor_target, critic_targets: list):
+    """ddpg_ref's DDPGAgent holding these networks, with plain Adam optimisers (as the student's get)."""
+    from ddpg_ref.agent import DDPGAgent
 
-    make_adam = getattr(agent, "make_adam", None)
-    if make_adam is not None:
-        agent.make_adam = lambda *args, **kwargs: None
-    try:
-        return agent.DDPGAgent(3, 1, [-2.0], [2.0], config, seed=0)
-    finally:
-        if make_adam is not None:
-            agent.make_adam = make_adam
+    return DDPGAgent(
+        3, 1, [-2.0], [2.0], config, actor=actor, critics=critics, actor_target=actor_target,
+        critic_targets=critic_targets, actor_optimizer=torch.optim.Adam(actor.parameters(), lr=config.actor_lr),
+        critic_optimizer=torch.optim.Adam([p for c in critics for p in c.parameters()], lr=config.critic_lr),
+    )
 
 
 def ref_agent(weights: dict, config: DDPGConfig = CONFIG):
     """ddpg_ref's DDPGAgent holding the probe networks, with plain Adam optimisers (as the student's get)."""
-    ref = bare_ref_agent(config)
     nets = probe_nets(weights)
-    ref.actor, ref.critics = nets["actor"], [nets["critic"]]
-    ref.actor_target, ref.critic_targets = nets["actor_target"], [nets["critic_target"]]
-    ref.actor_optimizer = torch.optim.Adam(ref.actor.parameters(), lr=config.actor_lr)
-    ref.critic_optimizer = torch.optim.Adam(ref.critics[0].parameters(), lr=config.critic_lr)
-    return ref
+    return holding(config, nets["actor"], [nets["critic"]], nets["actor_target"], [nets["critic_target"]])
 
 
 def student_agent(m, weights: dict, low=(-2.0,), high=(2.0,), frozen: bool = True, config: DDPGConfig = CONFIG):

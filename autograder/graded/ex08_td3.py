@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from autograder import checks as C
-from autograder.graded.ex07_ddpg import as_batch, bare_ref_agent, ref_batches
+from autograder.graded.ex07_ddpg import as_batch, holding, ref_batches
 from autograder.probes import ProbeActor, ProbeCritic, loaded, probe_weights
 from autograder.registry import graded
 from ddpg_ref.config import DDPGConfig, with_algo
@@ -64,13 +64,9 @@ def _student_agent(m, weights: dict):
 
 
 def _ref_agent(weights: dict, config: DDPGConfig = CONFIG):
-    ref = bare_ref_agent(config)
     nets = _nets(weights)
-    ref.actor, ref.actor_target = nets["actor"], nets["actor_target"]
-    ref.critics = [nets["critic_1"], nets["critic_2"]]
-    ref.critic_targets = [nets["critic_target_1"], nets["critic_target_2"]]
-    ref.actor_optimizer = torch.optim.Adam(ref.actor.parameters(), lr=config.actor_lr)
-    ref.critic_optimizer = torch.optim.Adam([p for c in ref.critics for p in c.parameters()], lr=config.critic_lr)
+    ref = holding(config, nets["actor"], [nets["critic_1"], nets["critic_2"]], nets["actor_target"],
+                  [nets["critic_target_1"], nets["critic_target_2"]])  # fmt: skip
     return ref, {"critic_1": ref.critics[0], "critic_2": ref.critics[1], "actor": ref.actor,
                  "critic_target_1": ref.critic_targets[0], "critic_target_2": ref.critic_targets[1],
                  "actor_target": ref.actor_target}
