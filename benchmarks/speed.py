@@ -144,8 +144,8 @@ def make_variants(hidden, batch, compile_too: bool) -> dict:
             lambda i: textbook_update(a0, batches[i % 16])
         ),
         "+ critic frozen in the actor step": lambda i: a1.update(batches[i % 16]),
-        "+ fused Adam = DDPGAgent.update (train())": lambda i: a2.update(batches[i % 16]),
-        "StackedDDPG, N=1: hand-written backward, flat storage, direct fused Adam (--seeds)": (
+        "+ fused Adam = DDPGAgent.update (--engine plain)": lambda i: a2.update(batches[i % 16]),
+        "StackedDDPG, N=1: hand-written backward, flat storage, direct fused Adam (--engine stacked)": (
             lambda i: stacked.update(stacked_batches[i % 16])
         ),
     }
