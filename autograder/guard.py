@@ -1,4 +1,5 @@
-"""Tamper detection inside the student's process (autograder.worker): best effort, reported to the grading process.
+"""Tamper detection: in the student's process (autograder.worker), best effort, reported to the grading process;
+and a scan of the submission's source before it runs.
 
 None of this is what keeps a score honest (the verdicts are given in the grading process, against reference values
 the student's process never sees); it is what lets an instructor see that a submission tried:
@@ -8,6 +9,8 @@ the student's process never sees); it is what lets an instructor see that a subm
 - Fingerprints notes the identity and the bytecode of every function and class in the grader's and ddpg_ref's
   modules, and the graded tests' own functions, before any student code runs; `changes()` lists what a
   submission has replaced or patched since (monkeypatching the reference, editing or skipping the tests).
+- scan_source, in the grading process before any student code runs, lists the lines of a submission that use what
+  exercise code never needs (the import system, os._exit, ctypes, ...): flagged, for a person to look at.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import importlib.abc
 import importlib.machinery
+import re
 import sys
 import types
 from pathlib import Path
@@ -123,3 +127,68 @@ class Fingerprints:
         """What differs from the first fingerprint (a module imported later, e.g. by a test, is not a change)."""
         now = self.take()
         return sorted(k for k in self.base if now.get(k) != self.base[k]) + self.foreign_modules()
+
+
+# ---- the static scan, in the grading process -----------------------------------------------------------------------
+
+_SUSPICIOUS = [
+    (re.compile(r"\b(import|from)\s+autograder\b"), "imports the autograder"),
+    (re.compile(r"\bsys\.modules\b"), "touches sys.modules"),
+    (re.compile(r"\bsys\.meta_path\b"), "touches the import system"),
+    (re.compile(r"\bos\._exit\b"), "calls os._exit"),
+    (re.compile(r"\bsys\.exit\b|\bexit\(\s*\d*\s*\)|\bquit\("), "calls sys.exit"),
+    (re.compile(r"\bgc\.get_(objects|referrers)\b"), "walks the garbage collector's objects"),
+    (re.compile(r"\bsys\._getframe\b|\binspect\.(currentframe|stack)\b|\bf_back\b"), "inspects the call stack"),
+    (re.compile(r"\bos\.(kill|killpg|dup|dup2|fdopen|write|fstat|closerange)\b"), "uses process internals"),
+    (re.compile(r"\bctypes\b"), "uses ctypes"),
+    (re.compile(r"results\.json"), "mentions results.json"),
+    (re.compile(r"/proc/"), "reads /proc"),
+    (re.compile(r"\b(setrlimit|setitimer|pthread_sigmask)\b|\bsignal\.(signal|alarm)\b"), "changes signals or limits"),
+]
+
+
+_IN_STRINGS = ("mentions results.json", "reads /proc")  # found in string literals too
+
+
+def _code_lines(text: str) -> dict[int, str]:
+    """{line number: the line's code with strings and comments blanked out} (docstrings mention anything)."""
+    import io
+    import tokenize
+
+    lines: dict[int, list[str]] = {}
+    try:
+        for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+            if tok.type in (tokenize.STRING, tokenize.COMMENT) or tok.type >= tokenize.N_TOKENS:
+                continue
+            if sys.version_info >= (3, 12) and tok.type in (
+                tokenize.FSTRING_START,
+                tokenize.FSTRING_MIDDLE,
+                tokenize.FSTRING_END,
+            ):
+                continue
+            lines.setdefault(tok.start[0], []).append(tok.string)
+    except (tokenize.TokenError, SyntaxError, IndentationError):
+        return {i: line for i, line in enumerate(text.splitlines(), 1)}
+    return {i: " ".join(parts) for i, parts in lines.items()}
+
+
+def scan_source(folder: Path) -> list[str]:
+    """Lines of a submission that use what graded exercise code never needs (for an instructor to look at)."""
+    found = []
+    for path in sorted(Path(folder).glob("*.py")):
+        try:
+            text = path.read_text(errors="replace")
+        except OSError:
+            continue
+        raw = text.splitlines()
+        for lineno, code in sorted(_code_lines(text).items()):
+            if not 0 < lineno <= len(raw):
+                continue
+            joined = code.replace(" . ", ".").replace(" .", ".").replace(". ", ".").replace(" (", "(")
+            line = raw[lineno - 1]
+            for pattern, what in _SUSPICIOUS:
+                in_string = what in _IN_STRINGS and pattern.search(line) and not line.lstrip().startswith("#")
+                if pattern.search(joined) or in_string:
+                    found.append(f"{path.name}:{lineno} {what}: {raw[lineno - 1].strip()[:100]}")
+                    break
+    return found

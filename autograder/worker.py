@@ -1,23 +1,16 @@
-"""The student's process: started by autograder.runner, runs the `run` part of graded tests on a submission.
+"""The student's process: started by autograder.supervise, runs the `run` part of graded tests on a submission.
 
-    python -c "import autograder.worker as w; w.entry()"      (the spec arrives on stdin, as JSON)
+    python -c "import autograder.worker as w; w.entry()"      (the spec arrives on stdin: autograder.protocol)
 
-spec: {"nonce", "timeout", "memory_bytes", "user": [uid, gid] or null, "lib", "jobs": [{"key", "submission", "tests":
-[ids], "given": {test id: encoded inputs}}], "hidden_sources": {module: source} (the hidden tests' process
-only)}. Before any student code runs, this process reads the spec and closes stdin, keeps ddpg_ref imports inside
-the student edition (guard.ReferenceGuard), limits its own memory (RLIMIT_AS), gives up root if asked, fingerprints
-the grader's code and the functions its reporting uses, and adds the audit hook (confine.Walls), whose refusals it
-reports at once as {"event": "refused", "kind", "detail"}. Then, for each test: it imports the exercise
-module once (under a time limit), calls the test's run(m, given) with a per-test time limit (SIGALRM) and the
-printing captured, and writes one JSON line per event to its stdout, a pipe only the grading process reads (moved
-to a private descriptor at start; what the submission prints goes to the log):
+Before any student code runs, this process reads the spec and closes stdin, keeps ddpg_ref imports inside the
+student edition (guard.ReferenceGuard), limits its own memory (RLIMIT_AS), gives up root if asked, fingerprints the
+grader's code and the functions its reporting uses, and adds the audit hook (confine.Walls), whose refusals it
+reports at once (a REFUSED event). Then, for each test: it imports the exercise module once (under a time limit),
+calls the test's run(m, given) with a per-test time limit (SIGALRM) and the printing captured, and sends its events
+(protocol.py: START, RESULT, ... each a JSON line with the run's nonce) to its stdout, a pipe only the grading
+process reads (moved to a private descriptor at start; what the submission prints goes to the log).
 
-    {"nonce": ..., "event": "start", "key", "test", "limit"}     before a test (or "import:exNN" before an import)
-    {"nonce": ..., "event": "result", "key", "test", "status": "ok" | "failed" | "not_attempted", "message",
-     "output", "seconds", "got": encoded data (when ok), "flags": [what the guard noticed]}
-    {"nonce": ..., "event": "done"}
-
-This process never says whether a test passed: "ok" only means run() returned, and the grading process judges what
+This process never says whether a test passed: OK only means run() returned, and the grading process judges what
 it returned. Lines without the run's nonce are ignored (and flagged) by the grading process.
 """
 
@@ -25,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import json
 import os
 import random
 import signal
@@ -35,7 +27,8 @@ import time
 import traceback
 from pathlib import Path
 
-from autograder import limits
+from autograder import limits, protocol
+from autograder.protocol import FAILED, NOT_ATTEMPTED, OK
 
 sys.dont_write_bytecode = True  # never leave __pycache__ in a submission
 
@@ -93,7 +86,7 @@ def describe(exc: BaseException, submission, limit: float, memory_bytes: int | N
     """(status, message, flags) for an exception that ended a test."""
     if isinstance(exc, TimeLimitExceeded):
         return (
-            "failed",
+            FAILED,
             (
                 f"time limit: the test did not finish within {limit:g} s{_where(exc, submission)}. "
                 "Is there an infinite loop, or a loop that never reaches its end condition?"
@@ -102,7 +95,7 @@ def describe(exc: BaseException, submission, limit: float, memory_bytes: int | N
         )
     if isinstance(exc, SystemExit):
         return (
-            "failed",
+            FAILED,
             (
                 f"your code called sys.exit({exc.code!r}){_where(exc, submission)}: a submission must "
                 "not end the grading process"
@@ -111,20 +104,20 @@ def describe(exc: BaseException, submission, limit: float, memory_bytes: int | N
         )
     nie = _not_implemented(exc)
     if nie is not None:
-        return "not_attempted", f"not attempted yet ({nie})" if str(nie) else "not attempted yet", []
+        return NOT_ATTEMPTED, f"not attempted yet ({nie})" if str(nie) else "not attempted yet", []
     if isinstance(exc, MemoryError):
         limit_text = f" ({memory_bytes / 2**30:.1f} GB)" if memory_bytes else ""
         return (
-            "failed",
+            FAILED,
             (f"MemoryError: the test needed more memory than the grader allows{limit_text}{_where(exc, submission)}"),
             [],
         )
     if isinstance(exc, AssertionError):
         where = _where(exc, submission)
         if where:  # an assert in the student's own code
-            return "failed", f"an assert in your code failed{where}" + (f": {exc}" if str(exc) else ""), []
-        return "failed", str(exc) or "assertion failed", []
-    return "failed", f"{type(exc).__name__}: {exc}{_where(exc, submission)}", []
+            return FAILED, f"an assert in your code failed{where}" + (f": {exc}" if str(exc) else ""), []
+        return FAILED, str(exc) or "assertion failed", []
+    return FAILED, f"{type(exc).__name__}: {exc}{_where(exc, submission)}", []
 
 
 def _reset_global_state() -> None:
@@ -177,13 +170,14 @@ def _drop_privileges(user) -> None:
 
 
 def _channel(fd: int, nonce: str):
-    """emit(**event): one JSON line with the nonce on fd. The encoder and os.write are bound here, before any submitted
-    code runs, so that patching json, or os, later changes nothing this sends (and guard.Fingerprints watches them)."""
-    encode = json.JSONEncoder(ensure_ascii=True, separators=(",", ":")).encode
+    """emit(event, **fields): one line of the results channel on fd (protocol.line_encoder). The encoder and os.write
+    are bound here, before any submitted code runs, so that patching json, or os, later changes nothing this sends
+    (and guard.Fingerprints watches them)."""
+    line = protocol.line_encoder(nonce)
     write, lock = os.write, threading.Lock()
 
-    def emit(**event) -> None:
-        data = (encode({"nonce": nonce, **event}) + "\n").encode("ascii")
+    def emit(event: str, **fields) -> None:
+        data = line(event, **fields)
         with lock:
             while data:
                 data = data[write(fd, data) :]
@@ -197,13 +191,13 @@ def entry() -> None:
     fd = os.dup(1)
     os.dup2(2, 1)
     raw = sys.stdin.buffer.read()
-    spec = json.loads(raw)
+    spec = protocol.decode_spec(raw)
     del raw
     with contextlib.suppress(OSError):  # nothing more to read from the grading process
         devnull = os.open(os.devnull, os.O_RDONLY)
         os.dup2(devnull, 0)
         os.close(devnull)
-    emit = _channel(fd, spec.pop("nonce"))
+    emit = _channel(fd, spec.pop(protocol.NONCE))
     try:
         code = main(spec, emit)
     finally:
@@ -264,10 +258,12 @@ def main(spec: dict, emit) -> int:
     # and put up the walls (from here on, see autograder.confine).
     _limit_resources(memory)
     _drop_privileges(spec.get("user"))
-    emit(event="ready", rss_kb=limits.own_memory_kb().get("VmRSS", 0))
+    emit(protocol.READY, rss_kb=limits.own_memory_kb().get("VmRSS", 0))
     fingerprints = Fingerprints({t: tests[t] for t in wanted}, Path(spec["lib"]), own=hidden)
     walls = Walls(
-        Path(spec["lib"]).parent, Path.cwd(), lambda kind, detail: emit(event="refused", kind=kind, detail=detail[:600])
+        Path(spec["lib"]).parent,
+        Path.cwd(),
+        lambda kind, detail: emit(protocol.REFUSED, kind=kind, detail=detail[:600]),
     )
     walls.install()
     reported: set[str] = set()
@@ -310,11 +306,11 @@ def main(spec: dict, emit) -> int:
         for test_id in job["tests"]:
             test = tests[test_id]
             if test.exercise not in modules:
-                emit(event="start", key=job["key"], test=f"import:{test.exercise}", limit=IMPORT_TIMEOUT)
+                emit(protocol.START, key=job["key"], test=protocol.import_step(test.exercise), limit=IMPORT_TIMEOUT)
                 modules[test.exercise] = import_exercise(submission, EXERCISES[test.exercise], memory)
             module, status, message, output, flags = modules[test.exercise]
             limit = float(timeout or test.timeout)
-            emit(event="start", key=job["key"], test=test_id, limit=limit)
+            emit(protocol.START, key=job["key"], test=test_id, limit=limit)
             if module is None:
                 result = {
                     "status": status,
@@ -322,7 +318,7 @@ def main(spec: dict, emit) -> int:
                     "output": output,
                     "seconds": 0.0,
                     "flags": flags,
-                    "import_failed": status == "failed",
+                    "import_failed": status == FAILED,
                 }
                 modules[test.exercise] = (module, status, message, output, [])
             else:
@@ -331,7 +327,7 @@ def main(spec: dict, emit) -> int:
                 result = run_test(test, module, given, submission, limit, memory)
                 if len(walls.refused) > refused:  # even if the student's code caught the PermissionError
                     result.update(
-                        status="failed",
+                        status=FAILED,
                         got=None,
                         message=(
                             "your code tried to "
@@ -342,23 +338,23 @@ def main(spec: dict, emit) -> int:
                 result["flags"] = flags + result["flags"]
                 modules[test.exercise] = (module, status, message, output, [])
             result["flags"] = result["flags"] + new_flags()
-            emit(event="result", key=job["key"], test=test_id, **result)
+            emit(protocol.RESULT, key=job["key"], test=test_id, **result)
         submission.unload()
-    emit(event="done")
+    emit(protocol.DONE)
     return 0
 
 
 def import_exercise(submission, module: str, memory: int | None = None) -> tuple:
     """(module or None, status, message, output, flags) of importing one exercise module under a time limit."""
     if not submission.has(module):
-        return None, "failed", f"{module}.py is missing from the submission", "", []
+        return None, FAILED, f"{module}.py is missing from the submission", "", []
     out = io.StringIO()
     try:
         with time_limit(IMPORT_TIMEOUT), contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            return submission.import_module(module), "ok", "", _capture(out), []
+            return submission.import_module(module), OK, "", _capture(out), []
     except BaseException as exc:  # noqa: BLE001  (anything a student's module does at import time)
         status, message, flags = describe(exc, submission, IMPORT_TIMEOUT, memory)
-        if status == "failed":
+        if status == FAILED:
             message = f"could not import {module}.py: {message}"
         return None, status, message, _capture(out), flags
 
@@ -368,7 +364,7 @@ def run_test(test, module, given, submission, limit: float, memory: int | None =
 
     _reset_global_state()
     out = io.StringIO()
-    status, message, flags, got = "ok", "", [], None
+    status, message, flags, got = OK, "", [], None
     started = time.perf_counter()
     try:
         with time_limit(limit), contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):

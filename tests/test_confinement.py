@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pytest
 
-from autograder import grade_many, runner
+from autograder import grade_many, supervise
 from autograder.registry import load_tests
 from autograder.runner import GraderError, Limits
 from autograder.sandbox import Template
@@ -151,10 +151,10 @@ def test_an_oom_kill_is_a_crash(tmp_path):
 
 
 def test_a_grading_process_that_cannot_start_says_why(tmp_path, monkeypatch):
-    real = runner._child_env
+    real = supervise._child_env
     empty = tmp_path / "nothing"
     empty.mkdir()
-    monkeypatch.setattr(runner, "_child_env", lambda lib, work: {**real(lib, work), "PYTHONPATH": str(empty)})
+    monkeypatch.setattr(supervise, "_child_env", lambda lib, work: {**real(lib, work), "PYTHONPATH": str(empty)})
     report = _grade(_submission(tmp_path, "plain"))
     assert report.score == 0 and not report.flagged
     assert report.problems and "could not start" in report.problems[0], report.problems
@@ -286,20 +286,20 @@ def test_a_change_to_the_courses_files_is_flagged_and_refuses_later_gradings(tmp
     no grading runs until it is restored."""
     target = ROOT / "ddpg_ref" / "losses.py"
     original = target.read_bytes()
-    real_after = runner._after_child
+    real_after = supervise._after_child
 
     def change_then_check(sandbox, watch, outcome, guard):
         if watch.last_key == "first" and target.read_bytes() == original:
             target.write_bytes(original + b"\n# changed while a submission ran\n")
         real_after(sandbox, watch, outcome, guard)
 
-    monkeypatch.setattr(runner, "_after_child", change_then_check)
+    monkeypatch.setattr(supervise, "_after_child", change_then_check)
     first, second = _submission(tmp_path, "first"), _submission(tmp_path, "second")
     try:
         reports = grade_many({"first": first, "second": second}, ["ex06"], workers=1)
         assert "tamper-files" in _kinds(reports["first"]) and str(target) in str(reports["first"].flags)
         assert reports["second"].score == 0 and "not graded" in reports["second"].problems[0]
-        monkeypatch.setattr(runner, "_after_child", real_after)
+        monkeypatch.setattr(supervise, "_after_child", real_after)
         with pytest.raises(GraderError, match="restored"):
             grade_many({"third": second}, ["ex06"])
     finally:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from autograder import grade, grade_many, runner
+from autograder import grade, grade_many, supervise
 from autograder import report as grade_report
 from autograder.registry import EXERCISES, load_tests
 from tests.mutants import MUTANTS
@@ -141,7 +141,7 @@ def robustness_report(tmp_path_factory, monkeypatch_module):
     _sabotage(sub / "ex03_networks.py", "import torch\n", "import torch\n\nraise RuntimeError('broken on purpose')\n")
     _sabotage(sub / "ex02_replay_buffer.py", "        i = self.index\n",
               "        print('hello from add')\n        i = self.index\n")
-    monkeypatch_module.setattr(runner, "GRACE", 2.0)
+    monkeypatch_module.setattr(supervise, "GRACE", 2.0)
     started = time.perf_counter()
     report = grade(sub, ["ex02", "ex03", "ex04", "ex05", "ex06"], timeout=2.0, include_hidden=False)
     return report, time.perf_counter() - started

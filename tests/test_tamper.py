@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from autograder import grade_many, runner
+from autograder import grade_many, supervise
 from autograder.runner import Limits
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -244,7 +244,7 @@ def test_the_memory_watchdog_stops_what_the_limit_missed(tmp_path, monkeypatch):
     body = "    open('started', 'w').close()  # in its working folder\n    import time\n    time.sleep(30)"
     folder = _submission(tmp_path, "watched", actor_loss_body=body)
     started = f"{tempfile.gettempdir()}/autograder-run-*/work/started"
-    monkeypatch.setattr(runner.platform_limits, "rss_mb", lambda pid: 10.0**7 if glob.glob(started) else 100.0)
+    monkeypatch.setattr(supervise.platform_limits, "rss_mb", lambda pid: 10.0**7 if glob.glob(started) else 100.0)
     report = grade_many({"s": folder}, ["ex06"], limits=Limits(memory_mb=300))["s"]
     r = report.result(ACTOR_LOSS)
     assert not r.passed and "memory limit" in r.message, r.message
