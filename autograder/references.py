@@ -42,8 +42,9 @@ class MissingReference(RuntimeError):
     """Reference values cannot be had (a fixture is missing, or ddpg_ref cannot compute them)."""
 
 
-def edition() -> dict:
-    """{"edition": "student", ...} in the student bundle; {"edition": "instructor"} in the full course."""
+def course_edition() -> dict:
+    """Which copy of the course this grader is part of, from autograder/edition.json (which tools/release.py writes):
+    {"edition": "student", ...} in the student bundle; {"edition": "instructor"} in the full course."""
     if EDITION_FILE.is_file():
         return json.loads(EDITION_FILE.read_text())
     return {"edition": "instructor"}
@@ -54,7 +55,7 @@ def resolve_mode(mode: str | None = None) -> str:
     if mode not in MODES:
         raise MissingReference(f"reference mode must be one of {MODES}, got {mode!r}")
     if mode == "auto":
-        return "fixtures" if edition().get("edition") == "student" else "live"
+        return "fixtures" if course_edition().get("edition") == "student" else "live"
     return mode
 
 
