@@ -88,7 +88,7 @@ check-fixtures: $(READY)
 	$(PY) -m autograder.references check
 
 release: $(READY) check-exercises check-fixtures
-	$(PY) tools/release.py $(if $(COURSE_URL),--course-url "$(COURSE_URL)")
+	$(PY) -m tools.release $(if $(COURSE_URL),--course-url "$(COURSE_URL)")
 
 grade-all: $(READY)
 	$(PY) tools/grade_all.py $(SUBMISSIONS) --out $(GRADES) $(if $(WORKERS),--workers $(WORKERS)) \

@@ -3,10 +3,15 @@
 The student bundle, and every grading process that runs student code, get this edition instead of the full
 package. It ships what the notebooks and the exercises need that is not an exercise (the env
 "ddpg_ref/PymunkPendulum-v0", DDPGConfig and its presets, the plots, the Batch NamedTuple, ddpg_ref.studies, which
-reads the precomputed reference runs) and none of ddpg_ref's implementations of graded functions:
+reads the precomputed reference runs) and none of ddpg_ref's implementations of graded functions.
 
-    withheld: buffer.ReplayBuffer (ex02), networks (ex03), targets (ex04), noise (ex05), losses (ex06),
-              agent and train (ex07, ex08), multiseed, the training command line
+This module is the one list of what ships: every module of ddpg_ref/ is in SHIPPED, PARTIAL or WITHHELD, and every
+public name of ddpg_ref (its __all__) is in NAMES (tests/test_edition.py checks both against the package on disk):
+
+    shipped:  SHIPPED whole, and PARTIAL's kept definitions (buffer.Batch); the student edition's __init__ imports
+              the public names among them (shipped_names)
+    withheld: the WITHHELD modules (networks for ex03, losses for ex06, ...), and every other name of NAMES
+              (withheld_names: buffer.ReplayBuffer for ex02, ...)
     replaced: envs/pendulum.py, whose Pymunk simulation is the answer to ex01, by autograder/student_pendulum.py:
               an env with the same interface that runs the student's own PendulumMDP (exercises/ex01_mdp.py), with
               gymnasium's Pendulum-v1 equations standing in (and a warning) until ex01 is written; the drawing
@@ -22,12 +27,14 @@ notebook can `try: import ddpg_ref.train` and fall back to the precomputed refer
 from __future__ import annotations
 
 import ast
+import json
 import re
 import shutil
 from pathlib import Path
 
+# Every module of ddpg_ref/ is in one of SHIPPED, PARTIAL and WITHHELD.
 # Modules shipped whole (with whatever they import from ddpg_ref, which must not be withheld).
-SHIPPED = ("envs", "config", "plots", "studies")
+SHIPPED = ("envs", "config", "metrics", "plots", "studies")
 # Modules shipped with only some of their top-level definitions (imports and the docstring are kept).
 PARTIAL = {"buffer": ("Batch",)}
 # Withheld modules: what a student writes instead (the stub's message).
@@ -41,7 +48,35 @@ WITHHELD = {
     "multiseed": "exercise 7 (it trains several seeds with the reference's update)",
     "__main__": "exercise 7 (the command line trains the reference agent)",
 }
-WITHHELD_NAMES = {"ReplayBuffer": "exercise 2 (exercises/ex02_replay_buffer.py)"}
+# What a student writes instead of the definitions a PARTIAL module leaves out.
+PARTIAL_WITHHELD = {"buffer": "exercise 2 (exercises/ex02_replay_buffer.py)"}
+# ddpg_ref's public names (its __all__), each with the module that defines it, and mlp, which no shipped file may
+# define either. Those the student edition ships are imported by its __init__; asking it for another one says which
+# exercise writes it.
+NAMES = {
+    "Batch": "buffer",
+    "ReplayBuffer": "buffer",
+    "DDPGConfig": "config",
+    "PRESETS": "config",
+    "preset": "config",
+    "with_algo": "config",
+    "Actor": "networks",
+    "Critic": "networks",
+    "mlp": "networks",
+    "soft_update": "targets",
+    "hard_update": "targets",
+    "GaussianNoise": "noise",
+    "OrnsteinUhlenbeckNoise": "noise",
+    "td_target": "losses",
+    "critic_loss": "losses",
+    "actor_loss": "losses",
+    "DDPGAgent": "agent",
+    "train": "train",
+    "evaluate": "train",
+    "load_agent": "train",
+    "TrainResult": "train",
+    "CheckpointError": "train",
+}
 MARKER = "STUDENT_EDITION"
 # Shipped files written over with another source: the reference's env steps the Pymunk simulation of ex01.
 REPLACED = {"envs/pendulum.py": Path(__file__).resolve().with_name("student_pendulum.py")}
@@ -60,13 +95,12 @@ reference_results/ at the top of the bundle (ddpg_ref.studies.seed_runs reads th
 """
 
 import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0 with gymnasium)
-from ddpg_ref.buffer import Batch
-from ddpg_ref.config import PRESETS, DDPGConfig, preset, with_algo
+{imports}
 
 EDITION = "student"
 _WITHHELD = {withheld!r}
 
-__all__ = ["Batch", "DDPGConfig", "EDITION", "PRESETS", "preset", "with_algo"]
+__all__ = {names}
 __version__ = {version!r}
 
 
@@ -82,28 +116,47 @@ raise ImportError("ddpg_ref.{name} is not part of the student bundle: it is the 
                   "Use your own code from exercises/ instead.", name="ddpg_ref.{name}")
 '''
 
-_REFERENCE_NAMES = {
-    "Actor": "networks",
-    "Critic": "networks",
-    "mlp": "networks",
-    "soft_update": "targets",
-    "hard_update": "targets",
-    "GaussianNoise": "noise",
-    "OrnsteinUhlenbeckNoise": "noise",
-    "td_target": "losses",
-    "critic_loss": "losses",
-    "actor_loss": "losses",
-    "DDPGAgent": "agent",
-    "train": "train",
-    "evaluate": "train",
-    "load_agent": "train",
-    "TrainResult": "train",
-    "CheckpointError": "train",
-}
-
 
 class EditionError(RuntimeError):
     """The student edition cannot be built without shipping a withheld module."""
+
+
+def _is_shipped(name: str) -> bool:
+    module = NAMES[name]
+    return module in SHIPPED or name in PARTIAL.get(module, ())
+
+
+def shipped_names() -> dict[str, list[str]]:
+    """{module: the names of NAMES the student edition ships from it}, as its __init__ imports them."""
+    out: dict[str, list[str]] = {}
+    for name in sorted(filter(_is_shipped, NAMES), key=_import_order):
+        out.setdefault(NAMES[name], []).append(name)
+    return dict(sorted(out.items()))
+
+
+def withheld_names() -> dict[str, str]:
+    """{name: what a student writes instead} for the names of NAMES the student edition does not ship."""
+    out = {}
+    for name, module in NAMES.items():
+        if _is_shipped(name):
+            continue
+        what = WITHHELD.get(module) or PARTIAL_WITHHELD.get(module)
+        if what is None:
+            raise EditionError(f"ddpg_ref.{name} is in ddpg_ref.{module}, which is neither shipped nor withheld")
+        out[name] = what
+    return out
+
+
+def _import_order(name: str) -> tuple[int, str]:
+    """isort's order of the names of one import: CONSTANTS, then Classes, then functions."""
+    return (0 if name.isupper() else 1 if name[0].isupper() else 2), name
+
+
+def _init_source(version: str) -> str:
+    shipped = shipped_names()
+    imports = "\n".join(f"from ddpg_ref.{module} import {', '.join(names)}" for module, names in shipped.items())
+    names = sorted(["EDITION", *(n for names in shipped.values() for n in names)])
+    return _INIT.format(imports=imports, withheld=withheld_names(), names=json.dumps(names), version=version)
 
 
 def _guarded(tree: ast.AST) -> set[int]:
@@ -224,8 +277,7 @@ def build(source: Path, dest: Path) -> list[str]:
         for line in init_src.read_text().splitlines():
             if line.startswith("__version__"):
                 version = line.split("=", 1)[1].strip().strip("\"'")
-    withheld = {**WITHHELD_NAMES, **{n: WITHHELD[m] for n, m in _REFERENCE_NAMES.items()}}
-    (dest / "__init__.py").write_text(_INIT.format(withheld=withheld, version=version))
+    (dest / "__init__.py").write_text(_init_source(version))
     for name, what in WITHHELD.items():
         (dest / f"{name}.py").write_text(_STUB.format(name=name, what=what))
     problems = env_problems(dest)

@@ -1,10 +1,12 @@
 """Build the student bundle: dist/student/ and dist/student.zip (what `make release` runs).
 
-    python tools/release.py                  build, verify, zip
-    python tools/release.py --out DIR        somewhere else (DIR/student/ and DIR/student.zip)
-    python tools/release.py --verify DIR     only verify an existing bundle folder
-    python tools/release.py --no-reference-results   skip training the reference runs of notebooks/reference_runs.json
-    python tools/release.py --reference-budget ci     train them on the notebooks' CI budget (tests; not to hand out)
+    python -m tools.release                  build, verify, zip
+    python -m tools.release --out DIR        somewhere else (DIR/student/ and DIR/student.zip)
+    python -m tools.release --verify DIR     only verify an existing bundle folder
+    python -m tools.release --no-reference-results   skip training the reference runs of notebooks/reference_runs.json
+    python -m tools.release --reference-budget ci     train them on the notebooks' CI budget (tests; not to hand out)
+
+(from the top of the course: it imports the autograder and the other tools as packages)
 
 The bundle holds:
     notebooks/        the .ipynb files, without outputs (notebooks/src/ stays behind)
@@ -31,7 +33,6 @@ import ast
 import contextlib
 import hashlib
 import importlib.metadata
-import importlib.util
 import json
 import os
 import re
@@ -42,13 +43,14 @@ import time
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+import ddpg_ref
+from autograder import edition
+from autograder.registry import EXERCISES, TITLES, load_tests
+from ddpg_ref import studies
+from tools import build_notebooks as builder
+from tools import make_exercises
 
-from autograder import edition  # noqa: E402
-from autograder.registry import EXERCISES, TITLES, load_tests  # noqa: E402
-from ddpg_ref import studies  # noqa: E402
-from tools import build_notebooks as builder  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 TEMPLATES = ROOT / "tools" / "classroom"
 INSTRUCTOR_ONLY = (
@@ -66,21 +68,19 @@ INSTRUCTOR_ONLY = (
 )
 TEXT_SUFFIXES = {".py", ".md", ".txt", ".json", ".ipynb", ".csv", ".cfg", ".toml", ".sh", ""}
 MARKER = re.compile(r"^[ \t]*#+[ \t]*(BEGIN|END)[ _]+(SOLUTION|HIDDEN[ _]+TESTS)", re.IGNORECASE | re.MULTILINE)
-# Modules of ddpg_ref the notebooks may import only in the full course (for the report of what a bundle lacks).
-NEEDS_FULL = re.compile(
-    r"ddpg_ref\.(train|evaluate|networks|noise|targets|losses|agent|ReplayBuffer|Actor|Critic|"
-    r"DDPGAgent|multiseed|soft_update|hard_update|td_target|critic_loss|actor_loss|"
-    r"GaussianNoise|OrnsteinUhlenbeckNoise|load_agent)\b"
-)
 ZIP_DATE = (2024, 1, 1, 0, 0, 0)
 
 
-def _make_exercises_tool():
-    spec = importlib.util.spec_from_file_location("make_exercises", ROOT / "tools" / "make_exercises.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["make_exercises"] = module
-    spec.loader.exec_module(module)
-    return module
+def _needs_full() -> re.Pattern:
+    """ddpg_ref.<what> that only the full course has (for the report of what a bundle lacks): the withheld modules
+    and names (autograder/edition.py), and every public name of ddpg_ref the student edition does not ship, so that
+    a new one counts before edition.py knows it."""
+    shipped = {name for names in edition.shipped_names().values() for name in names}
+    withheld = {*edition.WITHHELD, *edition.withheld_names(), *(set(ddpg_ref.__all__) - shipped)}
+    return re.compile(r"ddpg_ref\.(" + "|".join(sorted(map(re.escape, withheld))) + r")\b")
+
+
+NEEDS_FULL = _needs_full()
 
 
 # ---- building ------------------------------------------------------------------------------------------------------
@@ -400,8 +400,7 @@ def build(
     if bundle.exists():
         shutil.rmtree(bundle)
     bundle.mkdir(parents=True)
-    tool = _make_exercises_tool()
-    plan = tool.make_plan(ROOT / "solutions", bundle / "exercises")
+    plan = make_exercises.make_plan(ROOT / "solutions", bundle / "exercises")
     (bundle / "exercises").mkdir()
     for path, text in plan.texts.items():
         path.write_text(text)
@@ -529,13 +528,12 @@ def solution_lines(solutions: Path = ROOT / "solutions", exercises: Path = ROOT 
     """
     secrets: dict[str, str] = {}
     given = "|".join(_code_only(p) for p in sorted(exercises.glob("*.py")))
-    tool = _make_exercises_tool()
     for path in sorted(solutions.glob("*.py")):
         inside = False
         for lineno, line in enumerate(path.read_text().splitlines(), 1):
-            if tool.BEGIN.match(line):
+            if make_exercises.BEGIN.match(line):
                 inside = True
-            elif tool.END.match(line):
+            elif make_exercises.END.match(line):
                 inside = False
             elif inside:
                 code = line.split("  #", 1)[0].strip()
@@ -612,7 +610,7 @@ def verify(bundle: Path) -> list[str]:
             problems.append(f"ddpg_ref/{module}.py is a withheld module, but it is not a stub")
     if ref.is_dir():  # the env must be autograder/student_pendulum.py, not the reference's simulation (ex01's answer)
         problems.extend(edition.env_problems(ref))
-    withheld_names = set(edition.WITHHELD_NAMES) | set(edition._REFERENCE_NAMES)
+    withheld_names = set(edition.withheld_names())
     for path in ref.rglob("*.py"):
         for match in re.finditer(r"^(?:class|def) (\w+)", path.read_text(), re.MULTILINE):
             if match.group(1) in withheld_names:
