@@ -34,7 +34,7 @@ from pathlib import Path
 
 # Every module of ddpg_ref/ is in one of SHIPPED, PARTIAL and WITHHELD.
 # Modules shipped whole (with whatever they import from ddpg_ref, which must not be withheld).
-SHIPPED = ("envs", "config", "metrics", "plots", "studies")
+SHIPPED = ("envs", "config", "metrics", "plots", "rollout", "studies")
 # Modules shipped with only some of their top-level definitions (imports and the docstring are kept).
 PARTIAL = {"buffer": ("Batch",)}
 # Withheld modules: what a student writes instead (the stub's message).
@@ -45,7 +45,10 @@ WITHHELD = {
     "losses": "exercise 6 (exercises/ex06_losses.py: td_target, critic_loss, actor_loss)",
     "agent": "exercises 7 and 8 (the DDPG and TD3 update steps)",
     "train": "exercise 7 (exercises/ex07_ddpg.py: train, evaluate)",
-    "multiseed": "exercise 7 (it trains several seeds with the reference's update)",
+    "engines": "exercise 7 (the engines run the reference's DDPG and TD3 updates)",
+    "stacked": "exercises 7 and 8 (the reference's DDPG and TD3 updates, for several seeds at once)",
+    "checkpoint": "exercise 7 (a checkpoint holds the reference's trained agent)",
+    "speed": "exercise 4 (its fast Polyak average is the soft update)",
     "__main__": "exercise 7 (the command line trains the reference agent)",
 }
 # What a student writes instead of the definitions a PARTIAL module leaves out.
@@ -72,10 +75,11 @@ NAMES = {
     "actor_loss": "losses",
     "DDPGAgent": "agent",
     "train": "train",
+    "train_seeds": "train",
     "evaluate": "train",
-    "load_agent": "train",
     "TrainResult": "train",
-    "CheckpointError": "train",
+    "load_agent": "checkpoint",
+    "CheckpointError": "checkpoint",
 }
 MARKER = "STUDENT_EDITION"
 # Shipped files written over with another source: the reference's env steps the Pymunk simulation of ex01.

@@ -2,7 +2,7 @@
 
     ROOT/lib/autograder/   a copy of the grader's code and its PUBLIC tests, without the fixtures: expected values
                            never reach the student's process, not even on disk; the hidden tests reach it only as
-                           source, in the last process of a grading (runner.hidden_sources)
+                           source, in the last process of a grading (supervise.hidden_sources)
     ROOT/lib/ddpg_ref/     the student edition of ddpg_ref (autograder.edition): nothing to copy answers from
     ROOT/submission/       a copy of the student's folder, without native code (the original is never written to)
     ROOT/work/             the working directory of the student's process, the only place it may write

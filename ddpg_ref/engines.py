@@ -8,7 +8,8 @@
                option of DDPGConfig), else the plain one
 
 The interface (Engine), with N seeds, M observations and B transitions per seed:
-    act(obs)      (N, M, obs_dim) -> (N, M, act_dim), the deterministic policies mu(s), seed i's on row i
+    act(obs, explore)  (N, M, obs_dim) -> (N, M, act_dim), seed i's policy on row i: deterministic, or with
+                  explore=True as it acts while training (DDPG and TD3: mu(s) plus the seed's exploration noise)
     update(batch) a Batch whose fields are (N, B, ...) -> per-seed detached losses, each (N,)
     sync()        the N DDPGAgents holding the current state (to checkpoint, evaluate or return them)
 """
@@ -32,7 +33,7 @@ STACKED_ALGOS = ("ddpg", "td3")  # the updates stacked.StackedDDPG writes out by
 class Engine(Protocol):
     name: str
 
-    def act(self, obs: np.ndarray) -> np.ndarray: ...
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray: ...
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]: ...
 
@@ -47,9 +48,9 @@ class PlainEngine:
     def __init__(self, agents: Sequence[DDPGAgent]):
         self.agents = list(agents)
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        """(N, M, obs_dim) -> (N, M, act_dim): agent i's actor on row i."""
-        return np.stack([agent.act(rows) for agent, rows in zip(self.agents, obs, strict=True)])
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        """(N, M, obs_dim) -> (N, M, act_dim): agent i's policy on row i."""
+        return np.stack([agent.act(rows, explore) for agent, rows in zip(self.agents, obs, strict=True)])
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """Fields (N, B, ...) -> losses (N,): agent i updates on its own batch, row i."""

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ddpg_ref.agent import DDPGAgent
+from ddpg_ref.agent import DDPGAgent, noisy_action
 from ddpg_ref.buffer import Batch
 from ddpg_ref.speed import adam_step_, threshold_backward_
 
@@ -200,12 +200,17 @@ class StackedDDPG:
         return mlp_forward(params, torch.cat([obs, action], dim=-1))[0].squeeze(-1)
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        """The N deterministic policies: obs (N, M, obs_dim) -> actions (N, M, act_dim), seed i's actor on row i."""
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        """The N policies: obs (N, M, obs_dim) -> actions (N, M, act_dim), seed i's actor on row i; explore=True adds
+        each seed's exploration noise (agent.noisy_action, one draw per row) as DDPGAgent.act(explore=True) does."""
         obs_t = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device)
         if obs_t.ndim != 3 or obs_t.shape[0] != self.n or obs_t.shape[2] != self.obs_dim:
             raise ValueError(f"act expects obs of shape ({self.n}, M, {self.obs_dim}), got {tuple(obs_t.shape)}")
-        return self.policy(self.actor, obs_t).cpu().numpy()
+        mu = self.policy(self.actor, obs_t).cpu().numpy()
+        if not explore:
+            return mu
+        return np.stack([np.stack([noisy_action(row, a.noise, a.action_low, a.action_high) for row in rows])
+                         for a, rows in zip(self.agents, mu)])  # fmt: skip
 
     @torch.no_grad()
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:

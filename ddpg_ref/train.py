@@ -33,7 +33,7 @@ from tqdm import tqdm  # the plain bar: tqdm.auto wants ipywidgets in notebooks
 
 import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
 from ddpg_ref import checkpoint
-from ddpg_ref.agent import DDPGAgent, noisy_action
+from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import Batch, ReplayBuffer
 from ddpg_ref.checkpoint import CheckpointError, TrainState, load_agent
 from ddpg_ref.config import DDPGConfig, preset
@@ -168,9 +168,7 @@ def training_loop(
             if step < config.learning_starts:
                 actions = [run.env.action_space.sample() for run in runs]
             else:
-                mu = learner.act(np.stack([run.obs for run in runs])[:, None, :])[:, 0]  # (N, act_dim)
-                actions = [noisy_action(mu[i], run.agent.noise, run.agent.action_low, run.agent.action_high)
-                           for i, run in enumerate(runs)]  # fmt: skip
+                actions = list(learner.act(np.stack([run.obs for run in runs])[:, None, :], explore=True)[:, 0])
                 check_finite(actions, step)
             # 2. Step and store, seed by seed.
             rows: list[dict] = [{} for _ in runs]

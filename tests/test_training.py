@@ -301,7 +301,8 @@ def test_nan_action_stops_training_with_a_clear_error(tmp_path, monkeypatch, eng
     from ddpg_ref.stacked import StackedDDPG
 
     monkeypatch.setattr(DDPGAgent, "act", lambda self, obs, explore=False: np.full(1, np.nan, np.float32))
-    monkeypatch.setattr(StackedDDPG, "act", lambda self, obs: np.full((*obs.shape[:2], 1), np.nan, np.float32))
+    nan_actions = lambda self, obs, explore=False: np.full((*obs.shape[:2], 1), np.nan, np.float32)  # noqa: E731
+    monkeypatch.setattr(StackedDDPG, "act", nan_actions)
     with pytest.raises(ValueError, match="non-finite action"):
         train(TINY, "Pendulum-v1", steps=300, seed=0, out_dir=tmp_path, progress=False, engine=engine)
     assert (tmp_path / "metrics.csv").exists()

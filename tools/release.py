@@ -274,10 +274,10 @@ _RUN_KEYS = {"name", "env", "steps", "seed", "seeds", "env_kwargs", "preset", "a
 _TRAIN = """\
 import json, sys
 from pathlib import Path
-from ddpg_ref.multiseed import train_runs
+from ddpg_ref.train import train_study
 from ddpg_ref.studies import write_runs
 for spec in json.loads(sys.stdin.read()):
-    runs = train_runs(spec["name"], {k: spec[k] for k in ("env", "steps", "seeds", "env_kwargs", "config")})
+    runs = train_study(spec["name"], {k: spec[k] for k in ("env", "steps", "seeds", "env_kwargs", "config")})
     write_runs(runs, Path(spec["out"]))
     print(runs.source + ", final evaluations " + ", ".join(f"{r:.0f}" for r in runs.final()), flush=True)
 """
