@@ -49,6 +49,7 @@ WITHHELD = {
     "stacked": "exercises 7 and 8 (the reference's DDPG and TD3 updates, for several seeds at once)",
     "checkpoint": "exercise 7 (a checkpoint holds the reference's trained agent)",
     "speed": "exercise 4 (its fast Polyak average is the soft update)",
+    "sac": "exercise 10 (exercises/ex10_sac.py: SAC's log-probability, soft target, losses and update)",
     "__main__": "exercise 7 (the command line trains the reference agent)",
 }
 # What a student writes instead of the definitions a PARTIAL module leaves out.

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ddpg_ref.config import PRESETS, DDPGConfig, preset
+from ddpg_ref.config import ALGORITHMS, PRESETS, DDPGConfig, preset
 
 
 def parse_value(text: str):
@@ -161,7 +161,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/latest", help="output directory")
     p.add_argument("--preset", default="pendulum", choices=sorted(PRESETS), help="hyperparameter preset")
     p.add_argument(
-        "--algo", default="ddpg", choices=["ddpg", "td3"], help="td3 adds twin critics, target smoothing, delay"
+        "--algo",
+        default="ddpg",
+        choices=list(ALGORITHMS),
+        help="td3 adds twin critics, target smoothing and delayed actor updates; sac learns a stochastic policy "
+        "that maximises reward plus entropy, with twin critics (ddpg_ref/sac.py)",
     )
     p.add_argument(
         "--set",

@@ -114,6 +114,10 @@ class DDPGAgent:
         """The (first) critic, the one the actor follows."""
         return self.critics[0]
 
+    def start_episode(self) -> None:
+        """Called when an episode starts: the exploration noise starts again from its mean (OU carries state)."""
+        self.noise.reset()
+
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
         """The policy's action for one observation (obs_dim,) -> (act_dim,), or a batch (N, obs_dim) -> (N, act_dim).

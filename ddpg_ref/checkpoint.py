@@ -24,9 +24,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import ReplayBuffer
 from ddpg_ref.config import DDPGConfig
+from ddpg_ref.engines import Agent, make_agent
 
 FORMAT = "ddpg_ref-checkpoint"
 VERSION = 2  # 2: the TrainState fields at the top level; 1 kept the loop counters in a dict "loop" (still read)
@@ -47,7 +47,7 @@ class TrainState:
     act_dim: int
     action_low: np.ndarray
     action_high: np.ndarray
-    agent: dict  # DDPGAgent.state_dict(): weights, targets, optimiser moments, noise, update count
+    agent: dict  # the agent's state_dict(): weights, targets, optimiser moments, noise, update count
     buffer: dict  # ReplayBuffer.state_dict()
     torch_rng: torch.Tensor  # the seed's torch generator (TD3's target noise), for an exact resume
     env_state: bytes | None  # the env pickled mid-episode; None if it cannot be (resume starts a new episode)
@@ -119,7 +119,7 @@ def check_fits(state: TrainState, config: DDPGConfig, env_id: str, env_kwargs: d
 
 
 def restore(
-    state: TrainState, agent: DDPGAgent, buffer: ReplayBuffer, env: gym.Env, generator: torch.Generator, path: Path
+    state: TrainState, agent: Agent, buffer: ReplayBuffer, env: gym.Env, generator: torch.Generator, path: Path
 ) -> tuple[gym.Env, np.ndarray]:
     """Load the saved agent, buffer and torch generator into freshly built ones; returns the env and observation
     to go on with (the saved env mid-episode, or, for an env that could not be pickled, a fresh episode)."""
@@ -132,19 +132,19 @@ def restore(
     if state.env_state is None:
         warnings.warn(f"{state.env_id} could not be saved mid-episode; the resumed run starts a new episode",
                       stacklevel=3)  # fmt: skip
-        agent.noise.reset()
+        agent.start_episode()
         return env, env.reset()[0]
     env.close()
     return pickle.loads(state.env_state), state.obs
 
 
-def load_agent(path: str | Path, device: str = "auto") -> tuple[DDPGAgent, dict]:
+def load_agent(path: str | Path, device: str = "auto") -> tuple[Agent, dict]:
     """The trained agent in a checkpoint, ready to act, and the checkpoint's metadata (env_id, env_kwargs, config,
     step)."""
     state = load(path)
     try:
         config = DDPGConfig.from_dict(state.config).replace(device=device)
-        agent = DDPGAgent(state.obs_dim, state.act_dim, state.action_low, state.action_high, config)
+        agent = make_agent(state.obs_dim, state.act_dim, state.action_low, state.action_high, config)
         agent.load_state_dict(state.agent, weights_only=True)
     except (KeyError, RuntimeError, ValueError) as e:
         raise CheckpointError(f"{path}: the saved agent does not load ({type(e).__name__}: {e})") from None

@@ -7,7 +7,8 @@ Presets (pick one with `preset("name")` or `--preset name` on the command line):
 - "article": the settings of the seed article's PyTorch listing (its learning rates are swapped relative to
   the paper; its noise is Gaussian 0.1 N*m), for comparison. Only its settings: none of its bugs.
 Algorithms are data (ALGORITHMS): TD3 (Fujimoto et al., 2018) is DDPG's config with three differences, each one
-field; `with_algo(config, "td3")` sets them, `with_algo(config, "ddpg")` resets them.
+field; SAC (Haarnoja et al., 2018) is twin critics plus a stochastic, entropy-regularised policy (max_entropy).
+`with_algo(config, "td3")` / `"sac"` sets them, `with_algo(config, "ddpg")` resets them.
 """
 
 from __future__ import annotations
@@ -18,10 +19,16 @@ from dataclasses import dataclass, field
 # Each algorithm as the values it gives the fields where it differs from another. TD3's three differences:
 # clipped double Q (twin_critics), target policy smoothing (target_policy_noise, clipped at target_noise_clip)
 # and delayed actor and target updates (policy_delay). The values are those of Fujimoto et al. (2018), section 5.
+# SAC keeps TD3's twin critics, drops the target actor and the smoothing (its next action is sampled from the policy
+# itself) and updates every step, as Haarnoja et al. (2018b) do.
 ALGORITHMS: dict[str, dict[str, object]] = {
-    "ddpg": {"twin_critics": False, "target_policy_noise": 0.0, "target_noise_clip": 0.5, "policy_delay": 1},
-    "td3": {"twin_critics": True, "target_policy_noise": 0.2, "target_noise_clip": 0.5, "policy_delay": 2},
-}
+    "ddpg": {"twin_critics": False, "target_policy_noise": 0.0, "target_noise_clip": 0.5, "policy_delay": 1,
+             "max_entropy": False},
+    "td3": {"twin_critics": True, "target_policy_noise": 0.2, "target_noise_clip": 0.5, "policy_delay": 2,
+            "max_entropy": False},
+    "sac": {"twin_critics": True, "target_policy_noise": 0.0, "target_noise_clip": 0.5, "policy_delay": 1,
+            "max_entropy": True},
+}  # fmt: skip
 ALGOS = tuple(ALGORITHMS)
 NOISE_TYPES = ("gaussian", "ou")
 
@@ -53,6 +60,11 @@ class DDPGConfig:
     target_policy_noise: float = 0.0  # std of the noise added to the target action (target policy smoothing)
     target_noise_clip: float = 0.5  # that noise is clipped to +-target_noise_clip (normalised units)
     policy_delay: int = 1  # update the actor and the targets once every policy_delay critic updates
+    # SAC (Haarnoja et al., 2018); off gives DDPG or TD3
+    max_entropy: bool = False  # a tanh-Gaussian policy maximising return + alpha * entropy (SAC); noise_* unused
+    init_alpha: float = 1.0  # SAC: the temperature alpha at the start
+    alpha_lr: float = 1e-3  # SAC: Adam learning rate of log(alpha), tuned towards target_entropy (0: alpha stays)
+    target_entropy: float | None = None  # SAC: the policy entropy alpha is tuned towards; None: -act_dim
     # Evaluation, logging, checkpoints
     eval_every: int = 1_000  # env steps between deterministic evaluations (0: only at the end)
     eval_episodes: int = 20  # episodes per evaluation, on fixed seeds independent of the training seed
@@ -88,6 +100,10 @@ class DDPGConfig:
         for name in ("noise_sigma", "ou_theta", "target_policy_noise", "target_noise_clip"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.init_alpha <= 0 or self.alpha_lr < 0:
+            problems.append(f"init_alpha must be > 0 and alpha_lr >= 0, got {self.init_alpha} and {self.alpha_lr}")
+        if self.max_entropy and self.target_policy_noise > 0:
+            problems.append("target_policy_noise must be 0 with max_entropy (SAC samples its next action instead)")
         if self.ou_dt <= 0:
             problems.append(f"ou_dt must be > 0, got {self.ou_dt}")
         if self.device not in ("auto", "cpu", "cuda") and not str(self.device).startswith("cuda:"):
@@ -98,8 +114,10 @@ class DDPGConfig:
 
     @property
     def algo(self) -> str:
-        """ "ddpg" when none of TD3's differences is on, else "td3" (an ablation, with only some on, is a TD3 too:
-        it runs agent.td3_update)."""
+        """ "sac" with max_entropy; else "ddpg" when none of TD3's differences is on, else "td3" (an ablation, with
+        only some on, is a TD3 too: it runs agent.td3_update)."""
+        if self.max_entropy:
+            return "sac"
         ddpg = ALGORITHMS["ddpg"]
         differs = [k for k in ("twin_critics", "target_policy_noise", "policy_delay") if getattr(self, k) != ddpg[k]]
         return "td3" if differs else "ddpg"

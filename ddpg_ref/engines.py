@@ -1,7 +1,7 @@
 """The two engines behind the training loop: what learns, for N seeds at once, behind one small interface.
 
-    "plain"    PlainEngine: N DDPGAgents, each updated by agent.py's autograd update (what the notebooks teach,
-               and what the grader compares against)
+    "plain"    PlainEngine: N agents, each updated by its autograd update (agent.py's DDPG and TD3 as the notebooks
+               teach them, and what the grader compares against; sac.py's SAC)
     "stacked"  stacked.StackedDDPG: the same N learners as stacked tensors with hand-written gradients, one
                batched update for all seeds (faster; equal to the plain engine up to float rounding)
     "auto"     the stacked engine for the algorithms it implements (STACKED_ALGOS: DDPG and TD3, with every
@@ -25,6 +25,9 @@ import torch
 from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import Batch
 from ddpg_ref.config import DDPGConfig
+from ddpg_ref.sac import SACAgent
+
+Agent = DDPGAgent | SACAgent  # one seed's learner: DDPG and TD3 (agent.py), SAC (sac.py)
 
 ENGINES = ("auto", "plain", "stacked")
 STACKED_ALGOS = ("ddpg", "td3")  # the updates stacked.StackedDDPG writes out by hand
@@ -37,15 +40,15 @@ class Engine(Protocol):
 
     def update(self, batch: Batch) -> dict[str, torch.Tensor]: ...
 
-    def sync(self) -> list[DDPGAgent]: ...
+    def sync(self) -> list[Agent]: ...
 
 
 class PlainEngine:
-    """N DDPGAgents side by side: act and update call each agent in turn (N = 1 is the ordinary run)."""
+    """N agents (DDPGAgent or SACAgent) side by side: act and update call each in turn (N = 1: the ordinary run)."""
 
     name = "plain"
 
-    def __init__(self, agents: Sequence[DDPGAgent]):
+    def __init__(self, agents: Sequence[Agent]):
         self.agents = list(agents)
 
     def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
@@ -57,7 +60,7 @@ class PlainEngine:
         infos = [agent.update(Batch(*(field[i] for field in batch))) for i, agent in enumerate(self.agents)]
         return {key: torch.stack([info[key] for info in infos]) for key in infos[0]}
 
-    def sync(self) -> list[DDPGAgent]:
+    def sync(self) -> list[Agent]:
         return self.agents
 
 
@@ -72,7 +75,15 @@ def resolve_engine(name: str, config: DDPGConfig) -> str:
     return name
 
 
-def make_engine(name: str, agents: Sequence[DDPGAgent]) -> Engine:
+def make_agent(
+    obs_dim: int, act_dim: int, action_low, action_high, config: DDPGConfig, seed: int | None = None
+) -> Agent:
+    """The learner the config's algorithm needs: SACAgent for SAC, DDPGAgent for DDPG and TD3."""
+    kind = SACAgent if config.algo == "sac" else DDPGAgent
+    return kind(obs_dim, act_dim, action_low, action_high, config, seed=seed)
+
+
+def make_engine(name: str, agents: Sequence[Agent]) -> Engine:
     """The engine `name` ("plain" or "stacked", after resolve_engine) over these agents, starting from their state."""
     if name == "stacked":
         from ddpg_ref.stacked import StackedDDPG

@@ -23,8 +23,13 @@ METRIC_FIELDS: tuple[str, ...] = (
     "critic_loss",  # mean critic loss since the previous row
     "actor_loss",  # mean actor loss since the previous row
     "mean_q",  # mean Q(s, a) on the sampled batches since the previous row
+    "alpha",  # SAC: mean temperature since the previous row (empty for DDPG and TD3)
+    "entropy",  # SAC: mean policy entropy estimate -log pi(a|s) since the previous row (empty for DDPG and TD3)
     "time_s",  # wall seconds since training began
 )
+UPDATE_MEANS: tuple[str, ...] = ("critic_loss", "actor_loss", "mean_q", "alpha", "entropy")  # means over updates
+# The header before SAC's two columns; such files are still read (the two columns then hold NaN).
+METRIC_FIELDS_V1: tuple[str, ...] = tuple(f for f in METRIC_FIELDS if f not in ("alpha", "entropy"))
 
 
 def write_metrics(path: str | os.PathLike[str], rows: Sequence[Mapping[str, float]]) -> None:
@@ -75,7 +80,8 @@ def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 
     Raises:
         FileNotFoundError: there is no such file (or the directory holds no metrics.csv).
-        ValueError: the header is not exactly `METRIC_FIELDS`, a row has the wrong number of cells,
+        ValueError: the header is not exactly `METRIC_FIELDS` (or the older one without SAC's alpha and entropy,
+            whose columns are then NaN), a row has the wrong number of cells,
             or a cell is not a number. The message names the file and the line.
     """
     file = _metrics_file(path)
@@ -84,18 +90,18 @@ def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
         header = next(reader, None)
         if header is None:
             raise ValueError(f"{file} is empty; expected the header {','.join(METRIC_FIELDS)}")
-        header = [name.strip() for name in header]
-        if tuple(header) != METRIC_FIELDS:
+        header = tuple(name.strip() for name in header)
+        if header not in (METRIC_FIELDS, METRIC_FIELDS_V1):
             raise ValueError(
                 f"{file} has the header {','.join(header)!r}; expected exactly {','.join(METRIC_FIELDS)!r}"
             )
-        columns: list[list[float]] = [[] for _ in METRIC_FIELDS]
+        columns: list[list[float]] = [[] for _ in header]
         for row in reader:
             line = reader.line_num
             if not row:  # a blank line, e.g. at the end of the file
                 continue
-            if len(row) != len(METRIC_FIELDS):
-                raise ValueError(f"{file}, line {line}: {len(row)} cells, expected {len(METRIC_FIELDS)}")
+            if len(row) != len(header):
+                raise ValueError(f"{file}, line {line}: {len(row)} cells, expected {len(header)}")
             for j, cell in enumerate(row):
                 cell = cell.strip()
                 if cell == "":
@@ -105,6 +111,8 @@ def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
                     columns[j].append(float(cell))
                 except ValueError:
                     raise ValueError(
-                        f"{file}, line {line}: column {METRIC_FIELDS[j]!r} holds {cell!r}, which is not a number"
+                        f"{file}, line {line}: column {header[j]!r} holds {cell!r}, which is not a number"
                     ) from None
-    return {name: np.asarray(values, dtype=np.float64) for name, values in zip(METRIC_FIELDS, columns, strict=True)}
+    read = {name: np.asarray(values, dtype=np.float64) for name, values in zip(header, columns, strict=True)}
+    rows = len(read["step"])
+    return {name: read.get(name, np.full(rows, np.nan)) for name in METRIC_FIELDS}

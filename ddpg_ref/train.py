@@ -33,12 +33,11 @@ from tqdm import tqdm  # the plain bar: tqdm.auto wants ipywidgets in notebooks
 
 import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
 from ddpg_ref import checkpoint
-from ddpg_ref.agent import DDPGAgent
 from ddpg_ref.buffer import Batch, ReplayBuffer
 from ddpg_ref.checkpoint import CheckpointError, TrainState, load_agent
 from ddpg_ref.config import DDPGConfig, preset
-from ddpg_ref.engines import Engine, make_engine, resolve_engine
-from ddpg_ref.metrics import append_metrics, rows_to_columns, write_metrics
+from ddpg_ref.engines import Agent, Engine, make_agent, make_engine, resolve_engine
+from ddpg_ref.metrics import UPDATE_MEANS, append_metrics, rows_to_columns, write_metrics
 from ddpg_ref.rollout import EVAL_SEED, make_env, play_episodes
 
 __all__ = ["CheckpointError", "EVAL_SEED", "TrainResult", "evaluate", "load_agent", "make_env", "train", "train_seeds"]
@@ -48,7 +47,7 @@ __all__ = ["CheckpointError", "EVAL_SEED", "TrainResult", "evaluate", "load_agen
 class TrainResult:
     """What train() returns (train_seeds: one per seed)."""
 
-    agent: DDPGAgent
+    agent: Agent
     metrics: list[dict] = field(repr=False)  # the rows of metrics.csv
     final_returns: list[float]  # per-episode returns of the final evaluation
     steps: int  # env steps done
@@ -63,14 +62,14 @@ class TrainResult:
 
 
 def evaluate(
-    agent_or_checkpoint: DDPGAgent | str | Path,
+    agent_or_checkpoint: Agent | str | Path,
     env_id: str | None = None,
     episodes: int = 20,
     seed: int = EVAL_SEED,
     env_kwargs: dict | None = None,
 ) -> list[float]:
     """Returns of `episodes` episodes of the deterministic policy mu(s) (no noise); episode i uses seed + i."""
-    if isinstance(agent_or_checkpoint, DDPGAgent):
+    if not isinstance(agent_or_checkpoint, str | Path):
         agent = agent_or_checkpoint
         if env_id is None:
             raise ValueError("evaluate: pass env_id when evaluating an agent object")
@@ -225,7 +224,7 @@ class Run:
 
     seed: int
     env: gym.Env
-    agent: DDPGAgent
+    agent: Agent
     buffer: ReplayBuffer
     obs: np.ndarray
     out_dir: Path | None
@@ -239,7 +238,7 @@ class Run:
         """Start the next episode; returns the return of the one that ended."""
         finished, self.episode, self.episode_return = self.episode_return, self.episode + 1, 0.0
         self.obs, _ = self.env.reset()
-        self.agent.noise.reset()  # Pitfall: OU noise carries state; start every episode from mu.
+        self.agent.start_episode()  # Pitfall: OU noise carries state; start every episode from mu.
         return finished
 
     def checkpoint_path(self) -> Path:
@@ -255,7 +254,7 @@ def start_run(seed: int, config: DDPGConfig, env_id: str, env_kwargs: dict, out_
     env = make_env(env_id, **env_kwargs)
     env.action_space.seed(seed)
     obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
-    agent = DDPGAgent(obs_dim, act_dim, env.action_space.low, env.action_space.high, config, seed=int(noise_seed))
+    agent = make_agent(obs_dim, act_dim, env.action_space.low, env.action_space.high, config, seed=int(noise_seed))
     agent.generator = torch.Generator(device=agent.device)
     if agent.device.type == "cpu":
         agent.generator.set_state(torch.get_rng_state())
@@ -305,7 +304,7 @@ class LossMeans:
     """Per seed, the sum and count of each loss since that seed's last metrics row. NaN values (the actor loss on
     TD3's steps without an actor update) are not counted."""
 
-    KEYS = ("critic_loss", "actor_loss", "mean_q")
+    KEYS = UPDATE_MEANS
 
     def __init__(self, n: int, device: torch.device):
         self.sums = {key: torch.zeros(n, device=device) for key in self.KEYS}
@@ -396,7 +395,7 @@ class StopOnCtrlC:
 # ----- the notebooks' reference runs (ddpg_ref.studies) -----------------------------------------------------------
 
 
-def start_values(agent: DDPGAgent, env_id: str, episodes: int, env_kwargs: dict | None = None) -> dict[str, float]:
+def start_values(agent: Agent, env_id: str, episodes: int, env_kwargs: dict | None = None) -> dict[str, float]:
     """The greedy policy from `episodes` fixed start states s0 (the evaluation's seeds): its mean return, the mean of
     the (first) critic's Q(s0, mu(s0)), and the mean measured discounted return G0 = sum_t gamma^t r_t."""
     seeds = [EVAL_SEED + i for i in range(episodes)]

@@ -14,6 +14,7 @@ from PIL import Image
 from torch import nn
 
 from ddpg_ref import plots
+from ddpg_ref.metrics import METRIC_FIELDS
 
 HEADER = "step,episode,episode_return,eval_mean,eval_std,critic_loss,actor_loss,mean_q,time_s"
 
@@ -76,8 +77,10 @@ def test_read_metrics_values_and_nans(tmp_path):
         ],
     )
     for source in (tmp_path, tmp_path / "metrics.csv", str(tmp_path)):
-        m = plots.read_metrics(source)
-        assert list(m) == HEADER.split(",")
+        m = plots.read_metrics(source)  # a file from before SAC's columns: they read as NaN
+        assert list(m) == list(METRIC_FIELDS) and HEADER.split(",") == [f for f in METRIC_FIELDS if f in m and
+                                                                         f not in ("alpha", "entropy")]
+        assert np.isnan(m["alpha"]).all() and np.isnan(m["entropy"]).all()
         assert all(a.dtype == np.float64 and a.shape == (3,) for a in m.values())
         np.testing.assert_array_equal(m["step"], [200, 400, 500])
         np.testing.assert_array_equal(m["episode_return"][:2], [-1200.5, -1100.0])
