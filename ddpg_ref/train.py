@@ -407,18 +407,18 @@ def start_values(agent: Agent, env_id: str, episodes: int, env_kwargs: dict | No
 
 
 def train_study(name: str, settings: dict):
-    """ddpg_ref.studies.seed_runs' runs, trained here: the stacked engine with `settings` (studies.settings_of),
+    """ddpg_ref.studies.seed_runs' runs, trained here: the default engine with `settings` (studies.settings_of),
     and each seed's final greedy return, Q(s0, mu(s0)) and discounted return measured by start_values."""
     from ddpg_ref.studies import SeedRuns
 
     config = DDPGConfig.from_dict(settings["config"])
     started = time.perf_counter()
     results = train_seeds(config, env_id=settings["env"], steps=settings["steps"], seeds=settings["seeds"],
-                          progress=False, env_kwargs=settings["env_kwargs"], engine="stacked")  # fmt: skip
+                          progress=False, env_kwargs=settings["env_kwargs"])  # fmt: skip
     curves = {seed: rows_to_columns(r.metrics) for seed, r in zip(settings["seeds"], results)}
     finals = {seed: start_values(r.agent, settings["env"], config.eval_episodes, settings["env_kwargs"])
               for seed, r in zip(settings["seeds"], results)}  # fmt: skip
     seconds = time.perf_counter() - started
-    source = (f"{name}: {len(settings['seeds'])} seeds x {settings['steps']} steps of the reference ({config.algo}), "
-              f"trained here in {seconds:.0f} s")
+    source = (f"{name}: {len(settings['seeds'])} seeds x {settings['steps']} steps of the reference ({config.algo}, "
+              f"{results[0].engine} engine), trained here in {seconds:.0f} s")
     return SeedRuns(name, settings, curves, finals, source)
