@@ -1,7 +1,8 @@
 """Benchmark: wall time and env steps until Pendulum-v1 is solved (deterministic eval mean >= -200).
 
-    python -m benchmarks.time_to_solve                 # seeds 0-4, 10k steps, the "pendulum" preset
+    python -m benchmarks.time_to_solve                 # DDPG, seeds 0-4, 10k steps, the "pendulum" preset
     python -m benchmarks.time_to_solve --no-sb3        # skip Stable-Baselines3 even if it is installed
+    python -m benchmarks.time_to_solve --algo sac --steps 20000 --no-side-by-side   # SAC (plain engine) against SB3's
 
 "Solved at" is the first evaluation (every --eval-every steps, 20 fixed episodes, deterministic policy: the
 train loop's own evaluation) whose mean return is >= -200; its time is the training loop's clock at that row, so
@@ -35,6 +36,7 @@ import torch
 
 from benchmarks import write_table
 from ddpg_ref import preset, train, train_seeds
+from ddpg_ref.engines import STACKED_ALGOS
 from ddpg_ref.rollout import EVAL_SEED, play_episodes
 
 SOLVED = -200.0
@@ -52,8 +54,8 @@ def evaluate_fn(act, env_id: str, episodes: int, seed: int = EVAL_SEED) -> list[
 
 
 def run_sb3(config, env_id: str, steps: int, seed: int, eval_every: int) -> dict:
-    """SB3's DDPG with our hyperparameters; evaluated every eval_every steps like train() does."""
-    from stable_baselines3 import DDPG
+    """SB3's DDPG, TD3 or SAC (config.algo) with our hyperparameters; evaluated every eval_every steps like train()."""
+    import stable_baselines3
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
 
@@ -77,10 +79,8 @@ def run_sb3(config, env_id: str, steps: int, seed: int, eval_every: int) -> dict
                 )  # fmt: skip
             return True
 
-    model = DDPG(
-        "MlpPolicy",
-        env,
-        learning_rate=config.actor_lr,  # both nets; our preset has actor_lr == critic_lr
+    common = dict(
+        learning_rate=config.actor_lr,  # every net (and SAC's temperature); our preset has one rate for all
         buffer_size=config.buffer_size,
         learning_starts=config.learning_starts,
         batch_size=config.batch_size,
@@ -88,12 +88,20 @@ def run_sb3(config, env_id: str, steps: int, seed: int, eval_every: int) -> dict
         gamma=config.gamma,
         train_freq=1,
         gradient_steps=config.updates_per_step,
-        action_noise=NormalActionNoise(np.zeros(act_dim), config.noise_sigma * np.ones(act_dim)),
         policy_kwargs={"net_arch": list(config.hidden)},
         seed=seed,
         device="cpu",
         verbose=0,
     )
+    noise = NormalActionNoise(np.zeros(act_dim), config.noise_sigma * np.ones(act_dim))
+    if config.algo == "sac":  # explores by sampling; alpha from 1.0, tuned towards -dim(A) at the same rate
+        model = stable_baselines3.SAC("MlpPolicy", env, ent_coef=f"auto_{config.init_alpha}", **common)
+    elif config.algo == "td3":
+        model = stable_baselines3.TD3("MlpPolicy", env, action_noise=noise, policy_delay=config.policy_delay,
+                                      target_policy_noise=config.target_policy_noise,
+                                      target_noise_clip=config.target_noise_clip, **common)  # fmt: skip
+    else:
+        model = stable_baselines3.DDPG("MlpPolicy", env, action_noise=noise, **common)
     callback = EvalEvery()
     callback.t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=callback)
@@ -143,15 +151,20 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=10_000)
     parser.add_argument("--preset", default="pendulum")
     parser.add_argument("--eval-every", type=int, default=500)
+    parser.add_argument("--algo", default="ddpg", choices=["ddpg", "td3", "sac"])
     parser.add_argument("--no-sb3", action="store_true")
-    parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "time_to_solve.md"))
+    parser.add_argument("--no-side-by-side", action="store_true", help="skip train_seeds (all seeds in one process)")
+    parser.add_argument("--out", default=None, help="default: results/time_to_solve.md (DDPG), _<algo>.md otherwise")
     args = parser.parse_args()
+    suffix = "" if args.algo == "ddpg" else f"_{args.algo}"
+    args.out = args.out or str(Path(__file__).parent / "results" / f"time_to_solve{suffix}.md")
 
-    config = preset(args.preset).replace(eval_every=args.eval_every, eval_episodes=20, checkpoint_every=0)
+    config = preset(args.preset, args.algo, eval_every=args.eval_every, eval_episodes=20, checkpoint_every=0)
+    engines = [e for e in ("plain", "stacked") if e == "plain" or config.algo in STACKED_ALGOS]
     load_start = os.getloadavg()[0]
     results: dict[str, list[dict]] = {}  # configuration -> one row per seed
     walls: dict[str, float] = {}  # configuration -> wall seconds for all seeds
-    for engine in ("plain", "stacked"):
+    for engine in engines:
         name = f"{engine} engine, one seed at a time"
         results[name] = []
         for seed in args.seeds:
@@ -164,7 +177,7 @@ def main() -> None:
             )  # fmt: skip
             print(f"{name} seed {seed}: solved at step {step} after {fmt(t)} s; final {r.final_mean:.1f}", flush=True)
         walls[name] = sum(row["wall"] for row in results[name])
-    for engine in ("plain", "stacked"):
+    for engine in [] if args.no_side_by_side else engines:
         name = f"{engine} engine, {len(args.seeds)} seeds side by side (shared clock)"
         started = time.perf_counter()
         together = train_seeds(config, args.env, steps=args.steps, seeds=args.seeds, progress=False, engine=engine)
@@ -187,7 +200,7 @@ def main() -> None:
             print("stable-baselines3 is not installed: no side-by-side (pip install it in another environment)")
         if sb3_version:
             torch.set_num_threads(config.torch_threads)
-            name = f"Stable-Baselines3 {sb3_version} DDPG, one seed at a time"
+            name = f"Stable-Baselines3 {sb3_version} {config.algo.upper()}, one seed at a time"
             results[name] = []
             for seed in args.seeds:
                 row = run_sb3(config, args.env, args.steps, seed, args.eval_every)
@@ -196,11 +209,13 @@ def main() -> None:
             walls[name] = sum(row["wall"] for row in results[name])
 
     lines = [
-        f"# Time to solve {args.env} (deterministic eval mean >= {SOLVED:.0f})",
+        f"# {config.algo.upper()}: time to solve {args.env} (deterministic eval mean >= {SOLVED:.0f})",
         "",
         f"Preset '{args.preset}' (hidden {config.hidden}, batch {config.batch_size}, lr {config.actor_lr:g}, gamma "
-        f"{config.gamma}, tau {config.tau}, learning_starts {config.learning_starts}, Gaussian noise "
-        f"{config.noise_sigma}), {args.steps} steps, evaluation every {args.eval_every} steps on 20 fixed episodes "
+        f"{config.gamma}, tau {config.tau}, learning_starts {config.learning_starts}, "
+        + (f"temperature from {config.init_alpha} tuned towards -dim(A) at lr {config.alpha_lr:g}" if
+           config.algo == "sac" else f"Gaussian noise {config.noise_sigma}")
+        + f"), {args.steps} steps, evaluation every {args.eval_every} steps on 20 fixed episodes "
         f"(its time counts). {config.torch_threads} torch thread(s). Machine: {platform.processor() or 'CPU'}, "
         f"{os.cpu_count()} cores, torch {torch.__version__}. Load average {load_start:.2f} at start, "
         f"{os.getloadavg()[0]:.2f} at the end (other engineers' jobs share these cores).",
@@ -208,8 +223,8 @@ def main() -> None:
         "## Summary",
         "",
         f"| configuration | median env steps to {SOLVED:.0f} | median seconds to {SOLVED:.0f} | seeds solved | "
-        f"wall time, all {len(args.seeds)} seeds (s) |",
-        "|---|---:|---:|---:|---:|",
+        f"median final eval at {args.steps} steps | wall time, all {len(args.seeds)} seeds (s) |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
     blocks = []
     for name, rows in results.items():
@@ -217,7 +232,9 @@ def main() -> None:
         block, med_s, med_step = table(name, rows, args.steps, len(rows) if side_by_side else 1)
         blocks += block
         solved = sum(r["solved_step"] is not None for r in rows)
-        lines.append(f"| {name} | {fmt(med_step, '.0f')} | {fmt(med_s)} | {solved}/{len(rows)} | {walls[name]:.1f} |")
+        final = statistics.median(r["final"] for r in rows)
+        lines.append(f"| {name} | {fmt(med_step, '.0f')} | {fmt(med_s)} | {solved}/{len(rows)} | {final:.1f} | "
+                     f"{walls[name]:.1f} |")  # fmt: skip
     lines += ["", "## Per seed", ""] + blocks
     write_table("\n".join(lines), args.out)
 
