@@ -152,22 +152,30 @@ class DDPGAgent:
 
     def load_state_dict(self, state: dict, weights_only: bool = False) -> None:
         """Restore from state_dict(); weights_only=True loads just the networks (enough to evaluate)."""
-        self.actor.load_state_dict(state["actor"])
-        if len(state["critics"]) != len(self.critics):
-            raise ValueError(f"the saved agent has {len(state['critics'])} critic(s), this one has {len(self.critics)}")
-        for critic, saved in zip(self.critics, state["critics"]):
-            critic.load_state_dict(saved)
+        load_networks(self, state, weights_only)
         if weights_only:
             return
         self.actor_target.load_state_dict(state["actor_target"])
-        for target, saved in zip(self.critic_targets, state["critic_targets"]):
-            target.load_state_dict(saved)
-        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
-        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         noise = dict(state["noise"])
         self.noise.rng.bit_generator.state = noise.pop("rng")
         vars(self.noise).update(noise)
         self.updates = state["updates"]
+
+
+def load_networks(agent, state: dict, weights_only: bool) -> None:
+    """What DDPGAgent and sac.SACAgent load alike: the actor and the critics (enough to evaluate) and, unless
+    weights_only, the target critics and both optimisers."""
+    agent.actor.load_state_dict(state["actor"])
+    if len(state["critics"]) != len(agent.critics):
+        raise ValueError(f"the saved agent has {len(state['critics'])} critic(s), this one has {len(agent.critics)}")
+    for critic, saved in zip(agent.critics, state["critics"]):
+        critic.load_state_dict(saved)
+    if weights_only:
+        return
+    for target, saved in zip(agent.critic_targets, state["critic_targets"]):
+        target.load_state_dict(saved)
+    agent.actor_optimizer.load_state_dict(state["actor_optimizer"])
+    agent.critic_optimizer.load_state_dict(state["critic_optimizer"])
 
 
 def noisy_action(action: np.ndarray, noise, low: np.ndarray, high: np.ndarray) -> np.ndarray:

@@ -29,6 +29,15 @@ def mlp(sizes: Sequence[int], final_init: float | None = 3e-3) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def action_affine(action_low, action_high, act_dim: int, who: str = "Actor") -> tuple[torch.Tensor, torch.Tensor]:
+    """scale = (high - low) / 2, bias = (high + low) / 2, each (act_dim,): scale * tanh(x) + bias spans the bounds."""
+    low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
+    high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
+    if not torch.all(torch.isfinite(low) & torch.isfinite(high) & (high > low)):
+        raise ValueError(f"{who}: action bounds must be finite with high > low, got low={low}, high={high}")
+    return (high - low) / 2, (high + low) / 2
+
+
 class Actor(nn.Module):
     """Deterministic policy a = mu(s) = scale * tanh(net(s)) + bias, so every action lies inside [low, high].
 
@@ -38,14 +47,11 @@ class Actor(nn.Module):
 
     def __init__(self, obs_dim: int, act_dim: int, action_low, action_high, hidden: Sequence[int] = (256, 256)):
         super().__init__()
-        low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
-        high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
-        if not torch.all(torch.isfinite(low) & torch.isfinite(high) & (high > low)):
-            raise ValueError(f"Actor: action bounds must be finite with high > low, got low={low}, high={high}")
+        scale, bias = action_affine(action_low, action_high, act_dim, "Actor")
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.net = mlp([obs_dim, *hidden, act_dim])
-        self.register_buffer("action_scale", (high - low) / 2)
-        self.register_buffer("action_bias", (high + low) / 2)
+        self.register_buffer("action_scale", scale)
+        self.register_buffer("action_bias", bias)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """obs (B, obs_dim) -> actions (B, act_dim)."""

@@ -29,11 +29,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ddpg_ref.agent import critic_step, make_adam, resolve_device
+from ddpg_ref.agent import critic_step, load_networks, make_adam, resolve_device
 from ddpg_ref.buffer import Batch
 from ddpg_ref.config import DDPGConfig
 from ddpg_ref.losses import check_same_shape
-from ddpg_ref.networks import Critic, mlp
+from ddpg_ref.networks import Critic, action_affine, mlp
 from ddpg_ref.targets import soft_update
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # sigma(s) is kept in [2e-9, 7.4], as in Stable-Baselines3 and Spinning Up
@@ -88,14 +88,11 @@ class GaussianActor(nn.Module):
 
     def __init__(self, obs_dim: int, act_dim: int, action_low, action_high, hidden: Sequence[int] = (256, 256)):
         super().__init__()
-        low = torch.as_tensor(np.asarray(action_low, dtype=np.float32)).reshape(act_dim)
-        high = torch.as_tensor(np.asarray(action_high, dtype=np.float32)).reshape(act_dim)
-        if not torch.all(torch.isfinite(low) & torch.isfinite(high) & (high > low)):
-            raise ValueError(f"GaussianActor: bounds must be finite with high > low, got low={low}, high={high}")
+        scale, bias = action_affine(action_low, action_high, act_dim, "GaussianActor")
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.net = mlp([obs_dim, *hidden, 2 * act_dim])  # the mean and the log std of u, side by side
-        self.register_buffer("action_scale", (high - low) / 2)
-        self.register_buffer("action_bias", (high + low) / 2)
+        self.register_buffer("action_scale", scale)
+        self.register_buffer("action_bias", bias)
 
     def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """obs (B, obs_dim) -> the mean and log std of u, each (B, act_dim)."""
@@ -196,17 +193,9 @@ class SACAgent:
 
     def load_state_dict(self, state: dict, weights_only: bool = False) -> None:
         """Restore from state_dict(); weights_only=True loads just the networks (enough to evaluate)."""
-        self.actor.load_state_dict(state["actor"])
-        if len(state["critics"]) != len(self.critics):
-            raise ValueError(f"the saved agent has {len(state['critics'])} critic(s), this one has {len(self.critics)}")
-        for critic, saved in zip(self.critics, state["critics"]):
-            critic.load_state_dict(saved)
+        load_networks(self, state, weights_only)
         if weights_only:
             return
-        for target, saved in zip(self.critic_targets, state["critic_targets"]):
-            target.load_state_dict(saved)
-        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
-        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.alpha_optimizer.load_state_dict(state["alpha_optimizer"])
