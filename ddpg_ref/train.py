@@ -29,7 +29,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from tqdm import tqdm  # the plain bar: tqdm.auto wants ipywidgets in notebooks
 
 import ddpg_ref.envs  # noqa: F401  (registers ddpg_ref/PymunkPendulum-v0)
 from ddpg_ref import checkpoint
@@ -38,6 +37,7 @@ from ddpg_ref.checkpoint import CheckpointError, TrainState, load_agent
 from ddpg_ref.config import DDPGConfig, preset
 from ddpg_ref.engines import Agent, Engine, make_agent, make_engine, resolve_engine
 from ddpg_ref.metrics import UPDATE_MEANS, append_metrics, rows_to_columns, write_metrics
+from ddpg_ref.progress import Progress, in_notebook
 from ddpg_ref.rollout import EVAL_SEED, make_env, play_episodes
 
 __all__ = ["CheckpointError", "EVAL_SEED", "TrainResult", "evaluate", "load_agent", "make_env", "train", "train_seeds"]
@@ -193,7 +193,7 @@ def training_loop(
                 for row, returns in zip(rows, final_returns):
                     row["eval_mean"], row["eval_std"] = float(np.mean(returns)), float(np.std(returns))
             log_rows(runs, rows, losses, time.perf_counter() - t0, bar)
-            bar.update(1)
+            bar.step()
             if stop.requested:
                 break
             if config.checkpoint_every and (step + 1) % config.checkpoint_every == 0 and step + 1 < steps:
@@ -327,8 +327,9 @@ class LossMeans:
         return means
 
 
-def log_rows(runs: list[Run], rows: list[dict], losses: LossMeans, elapsed: float, bar: tqdm) -> None:
-    """Complete every non-empty row (an episode ended and/or an evaluation ran) and append it to metrics.csv."""
+def log_rows(runs: list[Run], rows: list[dict], losses: LossMeans, elapsed: float, bar: Progress) -> None:
+    """Complete every non-empty row (an episode ended and/or an evaluation ran), append it to metrics.csv, and show
+    the progress (the mean over the seeds of the returns that just ended and of the evaluation)."""
     for i, (run, row) in enumerate(zip(runs, rows)):
         if not row:
             continue
@@ -339,7 +340,11 @@ def log_rows(runs: list[Run], rows: list[dict], losses: LossMeans, elapsed: floa
     ended = [row["episode_return"] for row in rows if "episode_return" in row]
     if ended:
         evals = [row.get("eval_mean") for row in reversed(runs[0].metrics) if "eval_mean" in row]
-        bar.set_postfix_str(f"return {np.mean(ended):.0f}" + (f", eval {evals[0]:.0f}" if evals else ""))
+        bar.episode_ended(float(np.mean(ended)), evals[0] if evals else None)
+    if "eval_mean" in rows[0]:
+        means = [row["eval_mean"] for row in rows]
+        spread = rows[0]["eval_std"] if len(rows) == 1 else float(np.std(means))
+        bar.evaluated(runs[0].step, runs[0].episode, float(np.mean(means)), spread, elapsed)
 
 
 def evaluate_engine(learner: Engine, n: int, env_id: str, episodes: int, env_kwargs: dict) -> list[list[float]]:
@@ -361,10 +366,11 @@ def check_finite(actions: list[np.ndarray], step: int) -> None:
 
 
 def progress_bar(config: DDPGConfig, env_id: str, seeds: Sequence[int], engine: str, steps: int, first: int,
-                 progress: bool) -> tqdm:  # fmt: skip
+                 progress: bool) -> Progress:  # fmt: skip
+    """A bar in a terminal or notebook, a line per evaluation in a log (ddpg_ref/progress.py); nothing if not
+    progress. With several seeds the evaluation shown is their mean, +- the spread across seeds."""
     which = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {','.join(map(str, seeds))}"
-    return tqdm(total=steps, initial=first, disable=not progress, unit="step", dynamic_ncols=True,
-                desc=f"{config.algo} {env_id} {which} ({engine} engine)")  # fmt: skip
+    return Progress(steps, first, f"{config.algo} {env_id} {which} ({engine} engine)", enabled=progress)
 
 
 class StopOnCtrlC:
@@ -414,7 +420,7 @@ def train_study(name: str, settings: dict):
     config = DDPGConfig.from_dict(settings["config"])
     started = time.perf_counter()
     results = train_seeds(config, env_id=settings["env"], steps=settings["steps"], seeds=settings["seeds"],
-                          progress=False, env_kwargs=settings["env_kwargs"])  # fmt: skip
+                          progress=in_notebook(), env_kwargs=settings["env_kwargs"])  # fmt: skip
     curves = {seed: rows_to_columns(r.metrics) for seed, r in zip(settings["seeds"], results)}
     finals = {seed: start_values(r.agent, settings["env"], config.eval_episodes, settings["env_kwargs"])
               for seed, r in zip(settings["seeds"], results)}  # fmt: skip
