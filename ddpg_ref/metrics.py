@@ -20,6 +20,8 @@ METRIC_FIELDS: tuple[str, ...] = (
     "episode_return",  # return of the training episode that just ended
     "eval_mean",  # mean return of the deterministic policy over the evaluation episodes
     "eval_std",  # their standard deviation
+    "eval_min",  # the lowest of them
+    "eval_max",  # the highest of them
     "critic_loss",  # mean critic loss since the previous row
     "actor_loss",  # mean actor loss since the previous row
     "mean_q",  # mean Q(s, a) on the sampled batches since the previous row
@@ -28,8 +30,8 @@ METRIC_FIELDS: tuple[str, ...] = (
     "time_s",  # wall seconds since training began
 )
 UPDATE_MEANS: tuple[str, ...] = ("critic_loss", "actor_loss", "mean_q", "alpha", "entropy")  # means over updates
-# The header before SAC's two columns; such files are still read (the two columns then hold NaN).
-METRIC_FIELDS_V1: tuple[str, ...] = tuple(f for f in METRIC_FIELDS if f not in ("alpha", "entropy"))
+# Older files lack eval_min, eval_max, alpha and entropy; they are still read, those columns then hold NaN.
+ADDED_LATER: tuple[str, ...] = ("eval_min", "eval_max", "alpha", "entropy")
 
 
 def write_metrics(path: str | os.PathLike[str], rows: Sequence[Mapping[str, float]]) -> None:
@@ -80,8 +82,8 @@ def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 
     Raises:
         FileNotFoundError: there is no such file (or the directory holds no metrics.csv).
-        ValueError: the header is not exactly `METRIC_FIELDS` (or the older one without SAC's alpha and entropy,
-            whose columns are then NaN), a row has the wrong number of cells,
+        ValueError: the header is not `METRIC_FIELDS` (or an older one without some of ADDED_LATER, whose
+            columns are then NaN), a row has the wrong number of cells,
             or a cell is not a number. The message names the file and the line.
     """
     file = _metrics_file(path)
@@ -91,7 +93,9 @@ def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
         if header is None:
             raise ValueError(f"{file} is empty; expected the header {','.join(METRIC_FIELDS)}")
         header = tuple(name.strip() for name in header)
-        if header not in (METRIC_FIELDS, METRIC_FIELDS_V1):
+        if tuple(f for f in METRIC_FIELDS if f in header) != header or not set(METRIC_FIELDS) - set(ADDED_LATER) <= set(
+            header
+        ):
             raise ValueError(
                 f"{file} has the header {','.join(header)!r}; expected exactly {','.join(METRIC_FIELDS)!r}"
             )

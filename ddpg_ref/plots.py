@@ -44,14 +44,16 @@ def _as_metrics(run: PathLike | Metrics) -> Metrics:
     return read_metrics(run)
 
 
-def _eval_points(m: Metrics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(steps, eval_mean, eval_std) of the rows that hold an evaluation, sorted by step."""
+def _eval_points(m: Metrics) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(steps, eval_mean, eval_min, eval_max) of the rows that hold an evaluation, sorted by step (min and max are
+    NaN where the metrics have no such columns)."""
     step = np.asarray(m["step"], dtype=np.float64)
     mean = np.asarray(m["eval_mean"], dtype=np.float64)
-    std = np.asarray(m["eval_std"], dtype=np.float64)
+    nan = np.full_like(mean, np.nan)
+    low, high = (np.asarray(m.get(k, nan), dtype=np.float64) for k in ("eval_min", "eval_max"))
     keep = ~np.isnan(mean) & ~np.isnan(step)
     order = np.argsort(step[keep], kind="stable")
-    return step[keep][order], mean[keep][order], np.nan_to_num(std[keep][order], nan=0.0)
+    return step[keep][order], mean[keep][order], low[keep][order], high[keep][order]
 
 
 def _new_axes(ax: Axes | None) -> Axes:
@@ -88,7 +90,8 @@ def plot_learning_curve(
     """Plot one run: the evaluation return against env steps, and every training episode's return.
 
     The line is `eval_mean` (the mean return of the greedy policy over the evaluation episodes), the shaded
-    band is ± `eval_std`, and the faint dots are the returns of the noisy training episodes.
+    band spans their lowest to highest return (`eval_min` to `eval_max`; a metrics file from before those columns
+    gets no band), and the faint dots are the returns of the noisy training episodes.
 
     Args:
         run_dir_or_metrics: a run directory, a metrics.csv path, or the dict `read_metrics` returns.
@@ -103,12 +106,15 @@ def plot_learning_curve(
     ax = _new_axes(ax)
     prefix = f"{label}: " if label else ""
 
-    steps, mean, std = _eval_points(m)
+    steps, mean, low, high = _eval_points(m)
     color = None
     if steps.size:
-        (line,) = ax.plot(steps, mean, marker="o", markersize=3, label=f"{prefix}eval return (mean ± std)")
+        banded = not np.isnan(low).any()
+        label = f"{prefix}eval return (mean, band: min to max over the episodes)" if banded else f"{prefix}eval return"
+        (line,) = ax.plot(steps, mean, marker="o", markersize=3, label=label)
         color = line.get_color()
-        ax.fill_between(steps, mean - std, mean + std, color=color, alpha=0.2, linewidth=0)
+        if banded:
+            ax.fill_between(steps, low, high, color=color, alpha=0.2, linewidth=0)
 
     ep_step = np.asarray(m["step"], dtype=np.float64)
     ep_return = np.asarray(m["episode_return"], dtype=np.float64)
@@ -152,7 +158,7 @@ def plot_runs(
         raise ValueError("plot_runs needs at least one run")
     curves = []
     for run in run_dirs:
-        steps, mean, _ = _eval_points(_as_metrics(run))
+        steps, mean, _, _ = _eval_points(_as_metrics(run))
         if steps.size == 0:
             name = "a metrics dict" if isinstance(run, Mapping) else str(run)
             raise ValueError(f"run {name} has no evaluation rows (eval_mean is empty everywhere)")

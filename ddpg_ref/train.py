@@ -191,7 +191,8 @@ def training_loop(
             if (config.eval_every and (step + 1) % config.eval_every == 0) or step + 1 == steps:
                 final_returns = evaluate_engine(learner, len(runs), env_id, config.eval_episodes, env_kwargs)
                 for row, returns in zip(rows, final_returns):
-                    row["eval_mean"], row["eval_std"] = float(np.mean(returns)), float(np.std(returns))
+                    row.update(eval_mean=float(np.mean(returns)), eval_std=float(np.std(returns)),
+                               eval_min=float(np.min(returns)), eval_max=float(np.max(returns)))
             log_rows(runs, rows, losses, time.perf_counter() - t0, bar)
             bar.step()
             if stop.requested:

@@ -14,7 +14,7 @@ from PIL import Image
 from torch import nn
 
 from ddpg_ref import plots
-from ddpg_ref.metrics import METRIC_FIELDS
+from ddpg_ref.metrics import ADDED_LATER, METRIC_FIELDS
 
 HEADER = "step,episode,episode_return,eval_mean,eval_std,critic_loss,actor_loss,mean_q,time_s"
 
@@ -78,9 +78,9 @@ def test_read_metrics_values_and_nans(tmp_path):
     )
     for source in (tmp_path, tmp_path / "metrics.csv", str(tmp_path)):
         m = plots.read_metrics(source)  # a file from before SAC's columns: they read as NaN
-        assert list(m) == list(METRIC_FIELDS) and HEADER.split(",") == [f for f in METRIC_FIELDS if f in m and
-                                                                         f not in ("alpha", "entropy")]
-        assert np.isnan(m["alpha"]).all() and np.isnan(m["entropy"]).all()
+        assert list(m) == list(METRIC_FIELDS)  # a file from before the later columns: they read as NaN
+        assert HEADER.split(",") == [f for f in METRIC_FIELDS if f not in ADDED_LATER]
+        assert all(np.isnan(m[column]).all() for column in ADDED_LATER)
         assert all(a.dtype == np.float64 and a.shape == (3,) for a in m.values())
         np.testing.assert_array_equal(m["step"], [200, 400, 500])
         np.testing.assert_array_equal(m["episode_return"][:2], [-1200.5, -1100.0])
@@ -118,7 +118,7 @@ def test_plot_learning_curve_draws_eval_and_episodes(tmp_path):
     keep = ~np.isnan(m["eval_mean"])
     np.testing.assert_array_equal(line.get_xdata(), m["step"][keep])
     np.testing.assert_array_equal(line.get_ydata(), m["eval_mean"][keep])
-    assert len(ax.collections) == 2  # the ± std band and the episode dots
+    assert len(ax.collections) == 1  # the episode dots; this older file has no eval_min, eval_max: no band
     assert len(ax.get_lines()) == 1  # no threshold line unless asked
     ax2 = plots.plot_learning_curve(run, solved_at=-200)
     assert len(ax2.get_lines()) == 2
@@ -305,3 +305,18 @@ def test_animate_policy_other_env_without_renderer():
     else:
         frames = plots.animate_policy(zero_policy, "MountainCarContinuous-v0", steps=3)
         assert len(frames) == 3
+
+
+def test_the_learning_curve_band_spans_the_evaluation_episodes_and_never_passes_their_best(tmp_path):
+    # Returns near 0 with a large spread: mean + std would rise above 0, which no Pendulum return can.
+    rows = {"step": np.array([100.0, 200.0]), "episode": np.array([1.0, 2.0]), "episode_return": np.array([np.nan] * 2),
+            "eval_mean": np.array([-150.0, -20.0]), "eval_std": np.array([100.0, 30.0]),
+            "eval_min": np.array([-400.0, -90.0]), "eval_max": np.array([-5.0, -1.0])}  # fmt: skip
+    metrics = {key: rows.get(key, np.full(2, np.nan)) for key in METRIC_FIELDS}
+    ax = plots.plot_learning_curve(metrics)
+    band = ax.collections[0].get_paths()[0].vertices
+    assert band[:, 1].max() == pytest.approx(-1.0) and band[:, 1].min() == pytest.approx(-400.0)
+    assert "min to max" in ax.get_legend_handles_labels()[1][0]
+    old = {key: value for key, value in metrics.items() if key not in ("eval_min", "eval_max")}
+    old |= {"eval_min": np.full(2, np.nan), "eval_max": np.full(2, np.nan)}
+    assert not plots.plot_learning_curve(old).collections  # no band it cannot draw truly
