@@ -116,6 +116,23 @@ def test_checkpoint_errors_are_clear(tmp_path):
         train(TINY, "Pendulum-v1", steps=300, out_dir=tmp_path / "empty", resume=True, progress=False)
 
 
+def test_a_version_1_checkpoint_is_still_read_and_resumed_exactly(tmp_path):
+    from ddpg_ref import checkpoint
+
+    train(TINY, "Pendulum-v1", steps=200, seed=0, out_dir=tmp_path, progress=False, engine="plain")
+    payload = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    loop = {key: payload.pop(key) for key in ("step", "episode", "episode_return", "elapsed")}
+    torch.save(payload | {"version": 1, "loop": loop}, tmp_path / "checkpoint.pt")  # as the first format wrote it
+    assert checkpoint.load(tmp_path / "checkpoint.pt").step == 200
+    resumed = train(TINY, "Pendulum-v1", steps=300, seed=0, out_dir=tmp_path, resume=True, progress=False,
+                    engine="plain")  # fmt: skip
+    straight = train(TINY, "Pendulum-v1", steps=300, seed=0, progress=False, engine="plain")
+    assert resumed.final_returns == straight.final_returns
+    torch.save(payload | {"version": 7}, tmp_path / "future.pt")
+    with pytest.raises(CheckpointError, match="version 7"):
+        load_agent(tmp_path / "future.pt")
+
+
 class ConstantRewardEnv(gym.Env):
     """Reward 1 at every step, a constant observation, and no terminal state: the true Q is 1 / (1 - gamma)."""
 
