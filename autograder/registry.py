@@ -42,6 +42,7 @@ EXERCISES: dict[str, str] = {
     "ex07": "ex07_ddpg",
     "ex08": "ex08_td3",
     "ex09": "ex09_debugging",
+    "ex10": "ex10_sac",
 }
 TITLES: dict[str, str] = {
     "ex01": "The pendulum as an MDP",
@@ -53,6 +54,7 @@ TITLES: dict[str, str] = {
     "ex07": "DDPG: update step and training loop",
     "ex08": "TD3",
     "ex09": "Debugging DDPG",
+    "ex10": "SAC",
 }
 VISIBILITIES = ("visible", "hidden", "after_due_date", "after_published")
 HIDDEN_VISIBILITY = "after_published"

@@ -198,24 +198,13 @@ def make_sac_agent(
     actor = GaussianActor(obs_dim, act_dim, low, high, config.hidden)
     critic_1 = ex03_networks.Critic(obs_dim, act_dim, config.hidden)
     critic_2 = ex03_networks.Critic(obs_dim, act_dim, config.hidden)
+    targets = [ex04_target_networks.make_target(critic) for critic in (critic_1, critic_2)]
     log_alpha = torch.tensor(math.log(config.init_alpha), requires_grad=True)
-    return SACAgent(
-        actor=actor,
-        critic_1=critic_1,
-        critic_2=critic_2,
-        critic_target_1=ex04_target_networks.make_target(critic_1),
-        critic_target_2=ex04_target_networks.make_target(critic_2),
-        log_alpha=log_alpha,
-        actor_optimizer=torch.optim.Adam(actor.parameters(), lr=config.actor_lr),
-        critic_optimizer=torch.optim.Adam(
-            [*critic_1.parameters(), *critic_2.parameters()],
-            lr=config.critic_lr,
-            weight_decay=config.critic_weight_decay,
-        ),
-        alpha_optimizer=torch.optim.Adam([log_alpha], lr=config.alpha_lr),
-        action_low=low,
-        action_high=high,
-    )
+    critic_params = [*critic_1.parameters(), *critic_2.parameters()]
+    actor_opt = torch.optim.Adam(actor.parameters(), lr=config.actor_lr)
+    critic_opt = torch.optim.Adam(critic_params, lr=config.critic_lr, weight_decay=config.critic_weight_decay)
+    alpha_opt = torch.optim.Adam([log_alpha], lr=config.alpha_lr)
+    return SACAgent(actor, critic_1, critic_2, *targets, log_alpha, actor_opt, critic_opt, alpha_opt, low, high)
     # END SOLUTION
 
 
@@ -264,12 +253,8 @@ def sac_update(agent: SACAgent, batch, config: DDPGConfig) -> dict[str, float]:
 
     ex04_target_networks.soft_update(agent.critic_target_1, agent.critic_1, config.tau)
     ex04_target_networks.soft_update(agent.critic_target_2, agent.critic_2, config.tau)
-    return {
-        "critic_loss": loss_q.item(),
-        "actor_loss": loss_pi.item(),
-        "alpha": alpha.item(),
-        "entropy": -log_prob.detach().mean().item(),
-    }
+    losses = {"critic_loss": loss_q.item(), "actor_loss": loss_pi.item()}
+    return {**losses, "alpha": alpha.item(), "entropy": -log_prob.detach().mean().item()}
     # END SOLUTION
 
 

@@ -159,7 +159,7 @@ def test_marker_errors_stop_the_tool(tmp_path, capsys):
 
 def test_every_solution_module_has_blocks_and_numbers():
     modules = sorted((ROOT / "solutions").glob("ex*.py"))
-    assert [p.stem[:4] for p in modules] == [f"ex{i:02d}" for i in range(1, 10)]
+    assert [p.stem[:4] for p in modules] == [f"ex{i:02d}" for i in range(1, 11)]
     for path in modules:
         text = path.read_text()
         assert text.count("# BEGIN SOLUTION") >= 1, path
