@@ -73,11 +73,11 @@ def holding(config: DDPGConfig, actor, critics: list, actor_target, critic_targe
     """ddpg_ref's DDPGAgent holding these networks, with plain Adam optimisers (as the student's get)."""
     from ddpg_ref.agent import DDPGAgent
 
-    return DDPGAgent(
-        3, 1, [-2.0], [2.0], config, actor=actor, critics=critics, actor_target=actor_target,
-        critic_targets=critic_targets, actor_optimizer=torch.optim.Adam(actor.parameters(), lr=config.actor_lr),
-        critic_optimizer=torch.optim.Adam([p for c in critics for p in c.parameters()], lr=config.critic_lr),
-    )
+    nets = {"actor": actor, "critics": critics, "actor_target": actor_target, "critic_targets": critic_targets}
+    groups = {"actor_optimizer": ([actor], config.actor_lr), "critic_optimizer": (critics, config.critic_lr)}
+    adams = {name: torch.optim.Adam([p for net in group for p in net.parameters()], lr=lr)
+             for name, (group, lr) in groups.items()}  # fmt: skip
+    return DDPGAgent(3, 1, [-2.0], [2.0], config, **nets, **adams)
 
 
 def ref_agent(weights: dict, config: DDPGConfig = CONFIG):
