@@ -524,3 +524,21 @@ def plot_actor_map(actor, n: int = 101, max_speed: float = 8.0, ax: Axes | None 
     ax.figure.colorbar(im, ax=ax, label="action μ(s)")
     ax.set_title("actor μ(s)")
     return ax
+
+
+def show_with_sliders(draw: Callable[..., Figure], **sliders) -> None:
+    """Show draw(**values), a matplotlib Figure, under ipywidgets sliders for its arguments; moving one redraws it.
+
+    draw runs once here, at the sliders' first values. The output holds the sliders for a widget frontend (JupyterLab,
+    Colab) and that first picture as a PNG for everything else (a headless run, a web page, a notebook viewer).
+    Only for a notebook: it needs a running IPython kernel and ipywidgets.
+    """
+    import ipywidgets as widgets
+    from IPython import get_ipython
+    from IPython.display import display
+
+    shown = widgets.interactive(draw, {"auto_display": True}, **sliders)
+    if shown.result is None:  # draw raised: interactive shows the error inside the widget only, so raise it here
+        draw(**shown.kwargs)
+    picture, _ = get_ipython().display_formatter.format(shown.result)  # {"image/png": ..., "text/plain": ...}
+    display({**shown._repr_mimebundle_(), **picture}, raw=True)
