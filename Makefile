@@ -4,9 +4,11 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 READY := $(VENV)/.ready
+SITE_READY := $(VENV)/.site-ready
 
 .PHONY: demo test lint lab bench clean help exercises check-exercises grade notebooks
 .PHONY: release fixtures check-fixtures grade-all gradescope check-matrix test-python test-lowest test-colab similarity
+.PHONY: site test-site release-site
 
 SUBMISSION ?= exercises
 GRADE_JSON ?= results.json
@@ -26,6 +28,11 @@ help:
 	@echo "make grade  - grade your exercises (make grade SUBMISSION=path grades another folder)"
 	@echo "make exercises / make check-exercises - regenerate exercises/ from solutions/ / check they agree"
 	@echo "make notebooks - run every notebook against the solutions into build/notebooks/ (.ipynb and HTML)"
+	@echo "make site   - the course as a website, build/site/ (Sphinx; runs only the notebooks that build/notebooks/"
+	@echo "             lacks or holds out of date: a full run takes 10+ minutes)"
+	@echo "make test-site - make site, then open every page in headless Chromium (tests/test_site.py;"
+	@echo "             needs Debian's chromium and chromium-driver); screenshots in build/site-screens/"
+	@echo "make release-site - make release, then the student edition of the site: dist/student-site/ and .zip"
 	@echo "make release - build the student bundle dist/student/ and dist/student.zip"
 	@echo "               (COURSE_URL=... where it will be published: for Google Colab)"
 	@echo "make grade-all SUBMISSIONS=dir - grade a class into build/grades/ (EXERCISE=ex06: regrade only that one;"
@@ -103,6 +110,20 @@ gradescope: $(READY) check-fixtures
 notebooks: $(READY)
 	$(PY) tools/build_notebooks.py --check
 	$(PY) tools/run_notebooks.py --against solutions --out build/notebooks --html --jobs 2
+
+# The site's packages (Sphinx, myst-nb, the theme, MathJax, Selenium) under environment.txt's pins.
+$(SITE_READY): $(READY) docs/site-requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check -r docs/site-requirements.txt -c environment.txt
+	@touch $@
+
+site: $(SITE_READY)
+	$(PY) -m tools.build_site
+
+test-site: site
+	$(PY) -m pytest -q tests/test_site.py
+
+release-site: release $(SITE_READY)
+	$(PY) -m tools.build_site --bundle dist/student
 
 lab: $(READY)
 	$(PY) -m jupyter lab notebooks/
