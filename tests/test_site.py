@@ -7,15 +7,19 @@ that exist, have its math typeset, and load nothing from another host (the brows
 name but 127.0.0.1 resolves to nothing). The site's search box must find "replay buffer". Screenshots of three
 pages go to build/site-screens/.
 
+COURSE_SITE=dist/student-site checks the student edition (make release-site) instead of build/site/.
+
 Skips, saying why, without a built site or without Debian's chromium and chromium-driver (apt-get install -y chromium
-chromium-driver) and Selenium (docs/site-requirements.txt). Not part of `make test`: the site needs the executed
-notebooks, which take 10 minutes or more to make.
+chromium-driver) and Selenium (docs/site-requirements.txt). `make test` does not build the site (it needs the
+executed notebooks: 10 minutes or more), so in a fresh clone, as in CI, this file skips; where a site is built, it
+runs (about 30 s).
 """
 
 from __future__ import annotations
 
 import functools
 import http.server
+import os
 import re
 import shutil
 import threading
@@ -30,8 +34,9 @@ import nbformat
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SITE = ROOT / "build" / "site"
-STAGED_NOTEBOOKS = ROOT / "build" / "site-src" / "notebooks"  # the executed notebooks the pages were built from
+# COURSE_SITE=dist/student-site checks the student edition (make release-site) instead
+SITE = ROOT / os.environ.get("COURSE_SITE", "build/site")
+STAGED_NOTEBOOKS = ROOT / "build" / f"{SITE.name}-src" / "notebooks"  # the notebooks the pages were built from
 SCREENS = ROOT / "build" / "site-screens"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMEDRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
@@ -60,6 +65,7 @@ text.querySelectorAll("pre, code, script, style, mjx-container, textarea, .MathJ
 return {
   broken: [...document.images].filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.getAttribute("src")),
   links: [...document.querySelectorAll("a[href]")].map(a => a.href),
+  nav: [...document.querySelectorAll("nav.bd-docs-nav a[href]")].map(a => a.href),
   pictures: document.querySelectorAll(".cell_output img").length,
   gifs: [...document.images].filter(i => /\\.gif$/i.test(i.src)).length,
   text: text.textContent,
@@ -77,6 +83,7 @@ class Visit:
     errors: list[str] = field(default_factory=list)  # the console's SEVERE entries
     broken: list[str] = field(default_factory=list)  # images that did not load
     links: list[str] = field(default_factory=list)
+    nav: list[str] = field(default_factory=list)  # the sidebar's links, as the reader sees them, in order
     pictures: int = 0  # images of the notebook's outputs
     gifs: int = 0
     raw_math: list[str] = field(default_factory=list)
@@ -115,6 +122,7 @@ def visit(driver, base: str, page: str) -> Visit:
     result = Visit(
         page,
         links=seen["links"],
+        nav=[link.split("#")[0].removeprefix(base) for link in seen["nav"]],
         broken=seen["broken"],
         pictures=seen["pictures"],
         gifs=seen["gifs"],
@@ -234,6 +242,18 @@ def test_every_page_loads_without_console_errors(visits):
     assert not errors, "console errors:\n" + "\n".join(errors)
 
 
+def test_every_page_lists_every_notebook_in_course_order(visits):
+    """The sidebar of each page links to every notebook, 00 first, whichever notebooks the site was built with."""
+    notebooks = sorted(v.page for v in visits if v.page.startswith("notebooks/"))
+    assert notebooks, "the site has no notebook"
+    wrong = [
+        f"{v.page}: {listed}"
+        for v in visits
+        if (listed := [link for link in v.nav if link.startswith("notebooks/")]) != notebooks
+    ]
+    assert not wrong, f"the navigation should list {notebooks}, but lists:\n" + "\n".join(wrong)
+
+
 def test_every_picture_and_animation_loads(visits):
     broken = [f"{v.page}: {src}" for v in visits for src in v.broken]
     assert not broken, "images that did not load:\n" + "\n".join(broken)
@@ -284,7 +304,8 @@ def test_screenshots_of_three_pages(driver, base, visits):
     assert notebooks, "no notebook page with both math and pictures"
     notebook = max(notebooks, key=lambda v: v.pictures).page
     SCREENS.mkdir(parents=True, exist_ok=True)
-    for name, page in (("home", "index.html"), ("notebook", notebook), ("instructors", "instructors.html")):
+    shots = {"home": "index.html", "notebook": notebook, "instructors": "instructors.html"}
+    for name, page in [(n, p) for n, p in shots.items() if (SITE / p).exists()]:  # the student edition: no instructors
         driver.get(base + page)
         driver.execute_async_script(SETTLE)
         if name == "notebook":

@@ -12,7 +12,7 @@ its executed copy is missing, older than the notebook or its source (notebooks/s
 full run takes 10 minutes or more on two cores. Sphinx with myst-nb turns them into HTML (docs/conf.py), from
 build/site-src/, the staged source tree: the notebooks (each widget, a progress bar say, drawn as it last looked),
 the README cut into pages by its sections, docs/INSTRUCTORS.md, the `python -m ddpg_ref COMMAND -h` texts and
-docs/site/*.md. A staged file is rewritten only when its text changes, so Sphinx rebuilds only what changed.
+docs/site/*.md.
 
 The student edition (--bundle, after `make release`) is built from the bundle's own notebooks (the student edition
 of each, run inside the bundle against the answer key) with the bundle's README as its home page and no
@@ -37,13 +37,13 @@ import nbformat
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
 EXECUTED = ROOT / "build" / "notebooks"
-STAGE = ROOT / "build" / "site-src"
 SITE = ROOT / "build" / "site"
 CONF = ROOT / "docs"  # docs/conf.py
 HAND_WRITTEN = ROOT / "docs" / "site"  # pages written for the site itself
 NOTEBOOK_NAME = re.compile(r"^\d\d_\w+$")  # notebooks/NN_topic.ipynb: the course, in the order of NN
 # "<h4>ex02 Replay buffer: 15 / 15 points</h4>": the heading of a check's report in a notebook
 SCORE = re.compile(r"<h4>(ex\d\d\w*)[^<]*?:\s*([\d.]+)\s*/\s*([\d.]+) points</h4>")
+SPHINX = [sys.executable, "-m", "sphinx", "-q", "-E", "-b", "html", "-c", str(CONF)]  # -E: every page afresh
 CLI_COMMANDS = ("train", "evaluate", "plot")
 HELP = (
     "import contextlib, sys\nfrom ddpg_ref.__main__ import main\nfor command in sys.argv[1:]:\n"
@@ -145,9 +145,10 @@ def widget_html(model_id: str, models: dict) -> str | None:
             + "</div>"
         )
     if name in TEXTS:
-        return f"<span>{label}{state.get('value', '')}</span>"
+        return f'<span style="white-space:nowrap">{label}{state.get("value", "")}</span>'
     if name in ("FloatProgressModel", "IntProgressModel"):
-        return f'{label}<progress value="{state.get("value", 0)}" max="{state.get("max", 100)}"></progress>'
+        bar = f'<progress style="flex:1;min-width:8em" value="{state.get("value", 0)}" max="{state.get("max", 100)}">'
+        return f"{label}{bar}</progress>"
     if name == "OutputModel":
         parts = [output_html(output) for output in state.get("outputs", [])]
         return None if any(part is None for part in parts) else "<div>" + "".join(parts) + "</div>"
@@ -298,45 +299,23 @@ def student_pages(names: list[str], bundle: Path) -> dict[str, str]:
     return {"index.md": home.rstrip() + "\n\n" + toctree("The course", [f"notebooks/{n}" for n in names])}
 
 
-def write_if_changed(path: Path, data: bytes) -> None:
-    """Write only a changed file: Sphinx rebuilds the pages whose source is newer than its last build."""
-    if not path.exists() or path.read_bytes() != data:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
-
-
 def stage(pages: dict[str, str], names: list[str], executed: Path, stage_dir: Path) -> None:
-    """Fill `stage_dir` with the pages and the executed notebooks, removing whatever else it held."""
-    wanted = {stage_dir / rel: text.encode() for rel, text in pages.items()}
+    """Fill `stage_dir` afresh with the pages and the executed notebooks."""
+    shutil.rmtree(stage_dir, ignore_errors=True)
+    (stage_dir / "notebooks").mkdir(parents=True)
+    for rel, text in pages.items():
+        (stage_dir / rel).write_text(text, encoding="utf-8")
     for name in names:
         nb = for_the_site(nbformat.read(executed / f"{name}.ipynb", as_version=4))
-        wanted[stage_dir / "notebooks" / f"{name}.ipynb"] = nbformat.writes(nb).encode()
-    for old in [p for p in stage_dir.rglob("*") if p.is_file() and p not in wanted] if stage_dir.exists() else []:
-        old.unlink()
-    for path, data in wanted.items():
-        write_if_changed(path, data)
+        nbformat.write(nb, stage_dir / "notebooks" / f"{name}.ipynb")
 
 
 # ------------------------------------------------------------------------------------------------------ building
 def sphinx(stage_dir: Path, out: Path) -> None:
-    """sphinx-build, with docs/conf.py, into `out` (its doctree cache beside it)."""
-    doctrees = out.parent / f"{out.name}-doctrees"
-    _call(
-        [
-            sys.executable,
-            "-m",
-            "sphinx",
-            "-q",
-            "-b",
-            "html",
-            "-c",
-            str(CONF),
-            "-d",
-            str(doctrees),
-            str(stage_dir),
-            str(out),
-        ]
-    )
+    """sphinx-build, with docs/conf.py, into a fresh `out`: every page, as its navigation lists every other page
+    (an incremental build would leave the sidebars of unchanged pages as they were)."""
+    shutil.rmtree(out, ignore_errors=True)
+    _call([*SPHINX, "-d", f"{out}-doctrees", str(stage_dir), str(out)])
 
 
 def student_problems(site: Path) -> list[str]:
@@ -392,8 +371,8 @@ def main(argv: list[str] | None = None) -> int:
     bundle = args.bundle.resolve() if args.bundle else None
     folder = bundle / "notebooks" if bundle else NOTEBOOKS
     executed = EXECUTED if bundle is None else ROOT / "build" / "notebooks-student"
-    stage_dir = STAGE if bundle is None else ROOT / "build" / "site-student-src"
     out = (args.out or (SITE if bundle is None else ROOT / "dist" / "student-site")).resolve()
+    stage_dir = ROOT / "build" / f"{out.name}-src"  # build/site-src/, build/student-site-src/
 
     names = course_notebooks(folder)
     stale = stale_notebooks(names, executed, folder)
