@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 pytestmark = pytest.mark.notebooks
 NOTEBOOKS = runner.notebook_names()
-LESSONS = [n for n in NOTEBOOKS if n not in runner.NO_EXERCISE_CODE]  # 01 ... 09, one exercise each
+LESSONS = [n for n in NOTEBOOKS if n not in runner.NO_EXERCISE_CODE]  # 01 ... 10, one exercise each
 SECTIONS = ("Learning goals", "Theory", "Build it", "Check it", "See it", "Summary", "Going further")
 
 
