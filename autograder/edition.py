@@ -34,7 +34,7 @@ from pathlib import Path
 
 # Every module of ddpg_ref/ is in one of SHIPPED, PARTIAL and WITHHELD.
 # Modules shipped whole (with whatever they import from ddpg_ref, which must not be withheld).
-SHIPPED = ("envs", "config", "metrics", "plots", "rollout", "studies")
+SHIPPED = ("envs", "config", "metrics", "plots", "progress", "rollout", "studies")
 # Modules shipped with only some of their top-level definitions (imports and the docstring are kept).
 PARTIAL = {"buffer": ("Batch",)}
 # Withheld modules: what a student writes instead (the stub's message).
