@@ -93,9 +93,8 @@ def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
         if header is None:
             raise ValueError(f"{file} is empty; expected the header {','.join(METRIC_FIELDS)}")
         header = tuple(name.strip() for name in header)
-        if tuple(f for f in METRIC_FIELDS if f in header) != header or not set(METRIC_FIELDS) - set(ADDED_LATER) <= set(
-            header
-        ):
+        in_order = tuple(f for f in METRIC_FIELDS if f in header) == header  # known names, in order, once each
+        if not in_order or not set(METRIC_FIELDS) - set(ADDED_LATER) <= set(header):
             raise ValueError(
                 f"{file} has the header {','.join(header)!r}; expected exactly {','.join(METRIC_FIELDS)!r}"
             )

@@ -145,7 +145,7 @@ class SACAgent:
         critic_params = [p for c in self.critics for p in c.parameters()]
         self.critic_optimizer = make_adam(critic_params, config.critic_lr, config.critic_weight_decay)
         self.log_alpha = torch.tensor(math.log(config.init_alpha), device=self.device, requires_grad=True)
-        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr or 1.0)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.alpha_lr)  # lr 0: alpha stays
         self.target_entropy = float(-act_dim if config.target_entropy is None else config.target_entropy)
         self.updates = 0  # critic updates done so far
         self.generator = generator  # the torch RNG of the policy's samples (default: torch's global one)
